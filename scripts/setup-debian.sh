@@ -8,6 +8,10 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  # Qt 6, charts and studio. Qt6Charts' CMake config needs Qt6OpenGL, which
+  # qt6-base-dev only recommends; the GL headers (libgl-dev) it depends on.
+  qt6-base-dev qt6-charts-dev qt6-serialport-dev libqt6opengl6-dev
+  gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib
 )
 for arg in "$@"; do
   case "$arg" in

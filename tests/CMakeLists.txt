@@ -1,3 +1,6 @@
 add_subdirectory(model)
 add_subdirectory(cli)
 add_subdirectory(twin)
+add_subdirectory(sensing)
+add_subdirectory(experiment)
+add_subdirectory(studio/charts)

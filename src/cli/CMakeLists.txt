@@ -3,7 +3,11 @@ add_executable(ropegrip
   model_command.cpp
   solve_command.cpp
   simulate_command.cpp
+  experiment_command.cpp
+  experiment_figures.cpp
+  tables_command.cpp
   finger_svg.cpp)
 target_link_libraries(ropegrip PRIVATE
-  ropegrip_model_sensing_map ropegrip_twin_gripper CLI11::CLI11 nlohmann_json::nlohmann_json
+  ropegrip_model_sensing_map ropegrip_twin_gripper ropegrip_experiment
+  ropegrip_sensing_offline ropegrip_studio_charts CLI11::CLI11 nlohmann_json::nlohmann_json
   ropegrip_warnings ropegrip_sanitizers)

@@ -3,11 +3,16 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
 #include "ropegrip/model/gripper_config.hpp"
 #include "ropegrip/model/sensing_map.hpp"
+
+namespace ropegrip::experiment {
+struct ExperimentResult;
+}
 
 namespace ropegrip::cli {
 
@@ -49,6 +54,33 @@ struct SimulateOptions {
   bool json = false;
 };
 int run_simulate(const SimulateOptions& options);
+
+struct ExperimentOptions {
+  ConfigSource source;
+  std::vector<double> diameters_mm{80.0, 90.0, 100.0};
+  std::vector<int> nodes{11, 13, 14};
+  double modulus_error = 0.0;
+  std::uint64_t seed = 1;
+  double final_force_n = 0.0;  // > 0: overrides grasp.final_force_n
+  double noise_lsb = -1.0;     // >= 0: overrides sensor.noise_lsb
+  double object_stiffness_n_per_mm = 0.0;
+  int threads = 2;
+  bool json = false;
+  std::string out_dir;
+};
+int run_experiment(const ExperimentOptions& options);
+// Figs. 7–9 of every case as PNG (the studio's chart code).
+void write_experiment_figures(const std::filesystem::path& dir,
+                              const experiment::ExperimentResult& result);
+
+struct TablesOptions {
+  ConfigSource source;
+  double table_diameter_mm = 90.0;
+  std::string header_path;
+  std::string blob_path;
+  bool json = false;
+};
+int run_tables(const TablesOptions& options);
 int run_solve(const SolveOptions& options);
 
 // Writes the finger, its node numbers, the rope and the sensing map as SVG.

@@ -74,6 +74,41 @@ int main(int argc, char** argv) {
   simulate_cmd->add_option("--out", sim.csv_path, "write every control tick as CSV");
   simulate_cmd->add_flag("--json", sim.json, "print one JSON document on stdout");
 
+  cli::ExperimentOptions exp;
+  auto* experiment_cmd = app.add_subcommand(
+      "experiment", "the paper's grasp experiment on the twin, both sensing methods scored");
+  add_config_options(*experiment_cmd, exp.source);
+  experiment_cmd->add_option("--diameters-mm", exp.diameters_mm, "object diameters")
+      ->delimiter(',');
+  experiment_cmd->add_option("--nodes", exp.nodes, "first-contact nodes")->delimiter(',');
+  experiment_cmd->add_option("--modulus-error", exp.modulus_error,
+                             "twin TPU stiffer than the config by this fraction");
+  experiment_cmd->add_option("--seed", exp.seed, "seed of the twin's spreads and noise");
+  experiment_cmd->add_option("--final-force-n", exp.final_force_n, "per-finger force to stop at")
+      ->check(CLI::Range(0.1, 100.0));
+  experiment_cmd->add_option("--noise-lsb", exp.noise_lsb, "angle-sensor noise (counts, σ)")
+      ->check(CLI::Range(0.0, 100.0));
+  experiment_cmd
+      ->add_option("--object-stiffness-n-per-mm", exp.object_stiffness_n_per_mm,
+                   "compliant objects (default: rigid)")
+      ->check(CLI::Range(0.001, 1e6));
+  experiment_cmd->add_option("--threads", exp.threads, "worker threads")->check(CLI::Range(1, 64));
+  experiment_cmd->add_flag("--json", exp.json, "print one JSON document on stdout");
+  experiment_cmd->add_option("--out", exp.out_dir,
+                             "write each grasp's CSV and the Figs. 7-9 PNGs here");
+
+  cli::TablesOptions tab;
+  auto* tables_cmd = app.add_subcommand(
+      "tables", "build the sensing tables from a config: firmware header and upload blob");
+  add_config_options(*tables_cmd, tab.source);
+  tables_cmd
+      ->add_option("--table-diameter-mm", tab.table_diameter_mm,
+                   "rigid circle the table's responses are computed for")
+      ->check(CLI::Range(1.0, 10000.0));
+  tables_cmd->add_option("--header", tab.header_path, "write a C++ header for the firmware");
+  tables_cmd->add_option("--blob", tab.blob_path, "write the binary blob (version, CRC-32)");
+  tables_cmd->add_flag("--json", tab.json, "print one JSON summary on stdout");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {
@@ -112,6 +147,8 @@ int main(int argc, char** argv) {
     if (*model_cmd) return cli::run_model(model_options);
     if (*solve_cmd) return cli::run_solve(solve_options);
     if (*simulate_cmd) return cli::run_simulate(sim);
+    if (*experiment_cmd) return cli::run_experiment(exp);
+    if (*tables_cmd) return cli::run_tables(tab);
   } catch (const model::ConfigError& e) {
     std::cerr << "ropegrip: " << e.what() << "\n";
     return 2;

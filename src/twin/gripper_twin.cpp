@@ -80,7 +80,14 @@ GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& gr
       grasp_(grasp),
       backlash_(config.drive.backlash_mm, 0.0) {
   const model::FingerGeometry& g = design_.geometry;
-  if (!g.is_contact_node(grasp.contact_node)) {
+  if (grasp.contact_s_mm >= 0.0) {
+    const double s_end = g.contact_s_mm(g.contact_foot_node);
+    if (!(grasp.contact_s_mm < s_end) || !std::isfinite(grasp.contact_s_mm)) {
+      throw std::invalid_argument("contact position " + fmt(grasp.contact_s_mm) +
+                                  " mm: expected an arc length from 0 (tip) to below " +
+                                  fmt(s_end) + " mm (the contact flank's foot)");
+    }
+  } else if (!g.is_contact_node(grasp.contact_node)) {
     throw std::invalid_argument("contact node " + std::to_string(grasp.contact_node) +
                                 " is not on the contact flank: expected a node from " +
                                 std::to_string(g.tip_node + 1) + " to " +
@@ -99,7 +106,8 @@ GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& gr
     throw std::invalid_argument("object stiffness " + fmt(grasp.object_stiffness_n_per_mm) +
                                 " N/mm: expected 0 (rigid) or a positive stiffness");
   }
-  contact_s_mm_ = g.contact_s_mm(grasp.contact_node);
+  contact_s_mm_ =
+      grasp.contact_s_mm >= 0.0 ? grasp.contact_s_mm : g.contact_s_mm(grasp.contact_node);
   // Far tighter than anything measured: 1e-7 N against forces of newtons, and
   // 1e-5 mm against a rope resolution of ~0.01 mm per ADC count.
   solver_options_.force_tolerance_n = 1e-5;

@@ -160,7 +160,15 @@ TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
       {"model --samples 1", "--samples"},
       {"model --preset nope", "preset 'nope' does not exist"},
       {"frobnicate",
-       "unknown subcommand 'frobnicate' (expected one of: config, model, solve, simulate)"},
+       "unknown subcommand 'frobnicate' (expected one of: config, model, solve, simulate, "
+       "experiment, tables)"},
+      {"experiment --nodes 9", "--nodes: node 9 is not on the contact flank"},
+      {"experiment --diameters-mm -5", "--diameters-mm"},
+      {"experiment --modulus-error -2", "--modulus-error -2"},
+      {"experiment --threads 0", "--threads"},
+      {"experiment --final-force-n 0", "--final-force-n"},
+      {"experiment --out /proc/ropegrip-no", "--out /proc/ropegrip-no: cannot create"},
+      {"tables --table-diameter-mm 0", "--table-diameter-mm"},
       {"", "A subcommand is required"},
   };
   for (const Case& c : cases) {

@@ -28,6 +28,9 @@ inline constexpr int kFingerCount = 3;
 struct GraspCase {
   double diameter_mm = 90.0;
   int contact_node = 13;  // first contact falls on this interface node
+  // >= 0: first contact at this arc length from the tip instead of at the node
+  // (the sensing-table generator sweeps s continuously).
+  double contact_s_mm = -1.0;
   std::uint64_t seed = 1;
   double modulus_error = 0.0;              // twin E = config E · (1 + modulus_error)
   double object_stiffness_n_per_mm = 0.0;  // 0: rigid (the twin's penalty)

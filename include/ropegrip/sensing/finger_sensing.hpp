@@ -1,0 +1,146 @@
+// Contact detection and force sensing from what the MCU sees: the stepper's
+// microstep count and one angle-sensor ADC code per finger, once per control
+// tick, plus the SensingTables (docs/sensing.md). Runs unchanged on the
+// STM32F103 and on the host: float, no heap, no exceptions, fixed work per
+// update (the column fit is bounded by kMaxColumns × kMaxLevels).
+#pragma once
+
+#include <cstdint>
+
+#include "ropegrip/sensing/sensing_tables.hpp"
+
+namespace ropegrip::sensing {
+
+inline constexpr int kFingerCount = 3;
+
+// The paper's three grasp moments (Fig. 4): initial (a), first contact (b),
+// completion (c); kApproach is the free motion between a and b.
+enum class GraspMoment : std::uint8_t { kInitial = 0, kApproach, kContact, kComplete };
+const char* to_string(GraspMoment moment);
+
+enum EstimateFlag : std::uint8_t {
+  kFlagNone = 0,
+  kFlagLocationPending = 1 << 0,  // too little travel since contact: the prior location is used
+  kFlagNotObservable = 1 << 1,    // the rope cannot tell the location apart here (blind spot)
+  kFlagPoorFit = 1 << 2,          // the rigid-object response does not fit (soft object?)
+  kFlagBeyondTable = 1 << 3,      // the signal is past the table's largest level
+};
+
+struct ContactEstimate {
+  float force_n = 0.0f;
+  float position_s_mm = 0.0f;       // current contact position, arc length from the tip
+  float first_contact_s_mm = 0.0f;  // where the contact began (model method), or the node's s
+  std::int16_t node_id = 0;         // nearest contact node (0: no contact)
+  float confidence = 0.0f;          // 0 … 1
+  std::uint8_t flags = kFlagNone;
+};
+
+struct FingerReadout {
+  GraspMoment moment = GraspMoment::kInitial;
+  bool contact = false;
+  float rope_counts = 0.0f;  // smoothed ADC change since the free baseline
+  float turn_since_contact_rad = 0.0f;
+  std::uint32_t contact_time_us = 0;   // moment b
+  std::uint32_t complete_time_us = 0;  // moment c (0 until reached)
+  ContactEstimate paper;
+  ContactEstimate model;
+};
+
+// Microsteps → nominal finger angle, through the nominal backlash and the
+// tabulated slider-crank; one per gripper (the sleeve drives all fingers).
+class DriveTracker {
+ public:
+  void reset();
+  // Returns the finger angle (rad) for the commanded microstep position.
+  float update(const SensingTables& tables, std::int32_t microsteps);
+  float finger_angle_rad() const { return angle_rad_; }
+  bool moving() const { return moving_; }
+  bool has_moved() const { return has_moved_; }
+
+ private:
+  bool started_ = false;
+  bool moving_ = false;
+  bool has_moved_ = false;
+  std::int32_t last_microsteps_ = 0;
+  float link_travel_mm_ = 0.0f;  // after the play
+  float angle_rad_ = 0.0f;
+};
+
+// Finger angle at a sleeve travel from the tabulated linkage (clamped).
+float finger_angle_for_travel(const SensingTables& tables, float travel_mm);
+
+// Exponentially weighted least-squares line y(x), read at the newest x: no
+// lag on a straight signal, a plain average while x holds still.
+struct LineSmoother {
+  float weight = 0.0f, mean_x = 0.0f, mean_y = 0.0f, cxx = 0.0f, cxy = 0.0f;
+  void add(float x, float y, float window_readings);
+  float slope() const { return cxy / (cxx + 1e-12f); }  // regularised below 1 µrad of spread
+  float at(float x) const { return mean_y + slope() * (x - mean_x); }
+};
+
+class FingerSensing {
+ public:
+  void reset();
+  const FingerReadout& update(const SensingTables& tables, const DriveTracker& drive,
+                              std::uint16_t adc_code, std::uint32_t time_us);
+  const FingerReadout& readout() const { return out_; }
+
+ private:
+  void start_contact(const SensingTables& t, float angle, std::uint32_t time_us);
+  void smooth(const SensingTables& t, float angle, float counts);
+  void record_levels(const SensingTables& t, float angle);
+  void fit_location(const SensingTables& t);
+  void estimate_model(const SensingTables& t);
+  void estimate_paper(const SensingTables& t, float angle);
+
+  FingerReadout out_;
+  // Baseline of the free finger (counts relative to the first reading, so
+  // that a wrapped code stays exact in float).
+  bool has_first_ = false;
+  std::uint16_t first_code_ = 0;
+  float baseline_ = 0.0f;
+  std::uint32_t baseline_n_ = 0;
+  std::uint8_t beyond_ = 0;  // consecutive readings beyond the threshold
+  std::uint8_t inside_ = 0;  // consecutive readings back inside (release)
+  float beyond_angle_ = 0.0f;
+  std::uint32_t beyond_time_us_ = 0;
+  std::uint16_t still_ = 0;  // readings with a still drive, in contact
+  // Rope signal against finger angle: two local lines (windows W and W/2)
+  // combined to cancel their curvature bias (docs/sensing.md §1).
+  LineSmoother wide_, narrow_;
+  float smoothed_ = 0.0f;  // sign-corrected: positive when pressed
+  float slope_ = 0.0f;     // d(smoothed)/dφ, counts per rad
+  float contact_angle_ = 0.0f;
+  float last_angle_ = 0.0f;
+  float last_smoothed_ = 0.0f;
+  // Finger angle at which the smoothed signal first crossed each level.
+  std::uint8_t levels_seen_ = 0;
+  float level_angle_[kMaxLevels] = {};
+  float column_ = 0.0f;  // fitted first-contact position, in column units
+  // The best few fits, weighted by their likelihood: the force is their
+  // weighted mean where the rope cannot yet tell the location apart.
+  static constexpr int kHypotheses = 4;
+  std::uint8_t hypotheses_ = 0;
+  float hyp_column_[kHypotheses] = {};
+  float hyp_weight_[kHypotheses] = {};
+  float sigma_s_mm_ = 0.0f;
+  float fit_chi_ = 0.0f;
+  bool fitted_ = false;
+  std::uint8_t paper_node_ = 0;  // index into tables.nodes
+};
+
+class GripperSensing {
+ public:
+  void reset();
+  // One control tick: the commanded microstep position and the three codes.
+  void update(const SensingTables& tables, std::int32_t microsteps,
+              const std::uint16_t (&adc_codes)[kFingerCount], std::uint32_t time_us);
+  const FingerReadout& finger(int i) const { return fingers_[i].readout(); }
+  const DriveTracker& drive() const { return drive_; }
+
+ private:
+  DriveTracker drive_;
+  FingerSensing fingers_[kFingerCount];
+};
+
+}  // namespace ropegrip::sensing

@@ -1,0 +1,39 @@
+// Builds the SensingTables from a gripper config (docs/sensing.md §2): the
+// linear model's node quantities for the paper's method, and the nonlinear
+// response of the nominal finger for the model method. Offline, on the host;
+// the result goes to the firmware as a generated header or a serial blob.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "ropegrip/model/gripper_config.hpp"
+#include "ropegrip/sensing/sensing_tables.hpp"
+
+namespace ropegrip::sensing {
+
+struct TableOptions {
+  // The rigid circle the nominal finger is pressed by; the estimator's one
+  // assumption about the object (docs/sensing.md §4 measures its effect).
+  double table_diameter_mm = 90.0;
+  int columns = kMaxColumns;
+  int levels = kMaxLevels;
+  double max_force_factor = 1.6;  // table reaches this × grasp.final_force_n
+  int elements_per_segment = 0;   // 0: the config's twin.elements_per_segment
+  float smoothing_readings = 48.0f;
+  int threads = 2;
+};
+
+// Throws std::invalid_argument naming the option when an option is out of
+// range, std::runtime_error when the model cannot produce a valid table.
+SensingTables build_sensing_tables(const model::GripperConfig& config,
+                                   const TableOptions& options = {});
+
+std::vector<std::uint8_t> tables_blob(const SensingTables& tables);
+// A C++ header defining the blob as `kSensingTablesBlob` in namespace
+// ropegrip::sensing::generated; the firmware parses it at start-up with
+// parse_tables, the same path as a serial upload.
+std::string tables_header(const SensingTables& tables, const std::string& source);
+
+}  // namespace ropegrip::sensing

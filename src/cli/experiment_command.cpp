@@ -1,0 +1,190 @@
+// `ropegrip experiment`: the paper's §4.2 on the twin, both methods, a table
+// like the paper's (DESIGN.md §7), JSON, per-grasp CSV and the figures.
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "ropegrip/experiment/experiment.hpp"
+#include "ropegrip/model/angles.hpp"
+
+namespace ropegrip::cli {
+namespace {
+
+using experiment::CaseResult;
+using experiment::MethodScore;
+using nlohmann::json;
+
+json score_json(const MethodScore& s) {
+  return {{"mean_rel_error", s.mean_rel_error},
+          {"stage_rel_error", {s.stage_rel_error[0], s.stage_rel_error[1], s.stage_rel_error[2]}},
+          {"rms_error_n", s.rms_error_n},
+          {"max_error_n", s.max_error_n},
+          {"node_hit_rate", s.node_hit_rate},
+          {"location_rms_mm", s.location_rms_mm},
+          {"samples", s.samples}};
+}
+
+void print_row(const char* label, const char* method, const MethodScore& s) {
+  std::printf("%-14s %-6s %7.2f %7.2f %7.2f %7.2f %8.3f %8.3f %7.1f %8.2f\n", label, method,
+              100.0 * s.mean_rel_error, 100.0 * s.stage_rel_error[0], 100.0 * s.stage_rel_error[1],
+              100.0 * s.stage_rel_error[2], s.rms_error_n, s.max_error_n, 100.0 * s.node_hit_rate,
+              s.location_rms_mm);
+}
+
+void write_case_csv(const std::filesystem::path& path, const CaseResult& c) {
+  std::ofstream out(path);
+  if (!out) throw UsageError("--out: cannot write " + path.string());
+  out << "# ropegrip experiment case: diameter_mm=" << c.diameter_mm << " node=" << c.node
+      << " contact_s_mm=" << c.contact_s_mm << "\n";
+  out << "time_s,microsteps,sleeve_travel_mm";
+  for (int i = 1; i <= twin::kFingerCount; ++i) {
+    out << ",f" << i << "_adc_code,f" << i << "_true_force_n,f" << i << "_reference_force_n,f" << i
+        << "_true_position_s_mm,f" << i << "_moment,f" << i << "_model_force_n,f" << i
+        << "_model_position_s_mm,f" << i << "_model_first_contact_s_mm,f" << i << "_model_node,f"
+        << i << "_model_confidence,f" << i << "_model_flags,f" << i << "_paper_force_n,f" << i
+        << "_paper_node";
+  }
+  out << "\n";
+  char line[512];
+  for (size_t k = 0; k < c.run.samples.size(); ++k) {
+    const twin::TwinSample& s = c.run.samples[k];
+    std::snprintf(line, sizeof line, "%.4f,%ld,%.6f", s.time_s, s.microsteps, s.sleeve_travel_mm);
+    out << line;
+    for (size_t i = 0; i < twin::kFingerCount; ++i) {
+      const twin::FingerSample& f = s.fingers[i];
+      const experiment::EstimateSample& e = c.estimates[k][i];
+      std::snprintf(line, sizeof line, ",%u,%.5f,%.5f,%.3f,%s,%.5f,%.3f,%.3f,%d,%.3f,%u,%.5f,%d",
+                    f.adc_code, f.true_force_n, f.reference_force_n, f.true_position_s_mm,
+                    sensing::to_string(e.moment), e.contact ? e.model.force_n : 0.0f,
+                    e.contact ? e.model.position_s_mm : 0.0f,
+                    e.contact ? e.model.first_contact_s_mm : 0.0f, e.contact ? e.model.node_id : 0,
+                    e.model.confidence, static_cast<unsigned>(e.model.flags),
+                    e.contact ? e.paper.force_n : 0.0f, e.contact ? e.paper.node_id : 0);
+      out << line;
+    }
+    out << "\n";
+  }
+  if (!out) throw UsageError("--out: write failed for " + path.string());
+}
+
+}  // namespace
+
+int run_experiment(const ExperimentOptions& o) {
+  const model::GripperConfig config = o.source.load();
+  experiment::ExperimentOptions options;
+  options.diameters_mm = o.diameters_mm;
+  options.nodes = o.nodes;
+  options.modulus_error = o.modulus_error;
+  options.seed = o.seed;
+  options.final_force_n = o.final_force_n;
+  options.noise_lsb = o.noise_lsb;
+  options.object_stiffness_n_per_mm = o.object_stiffness_n_per_mm;
+  options.threads = o.threads;
+  const model::FingerGeometry geometry = model::build_finger_geometry(config);
+  for (int node : o.nodes) {
+    if (!geometry.is_contact_node(node)) {
+      throw UsageError("--nodes: node " + std::to_string(node) +
+                       " is not on the contact flank: expected a node from " +
+                       std::to_string(geometry.tip_node + 1) + " to " +
+                       std::to_string(geometry.contact_foot_node - 1));
+    }
+  }
+  for (double d : o.diameters_mm) {
+    if (!(d > 0.0) || !std::isfinite(d))
+      throw UsageError("--diameters-mm: " + std::to_string(d) + ": expected positive diameters");
+  }
+  if (!(o.modulus_error > -0.9 && o.modulus_error < 10.0))
+    throw UsageError("--modulus-error " + std::to_string(o.modulus_error) +
+                     ": expected a fraction in (-0.9, 10)");
+  std::filesystem::path out_dir;
+  if (!o.out_dir.empty()) {
+    out_dir = o.out_dir;
+    std::error_code ec;
+    std::filesystem::create_directories(out_dir, ec);
+    if (ec || !std::filesystem::is_directory(out_dir))
+      throw UsageError("--out " + o.out_dir + ": cannot create the directory (" + ec.message() +
+                       ")");
+  }
+  const bool tty = isatty(STDERR_FILENO) != 0;
+  const auto start = std::chrono::steady_clock::now();
+  auto progress = [&](int done, int total) {
+    if (!tty || o.json) return;
+    const double elapsed =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double left = done > 0 ? elapsed / done * (total - done) : 0.0;
+    std::fprintf(stderr, "\rexperiment: %d/%d grasps, %.0f s left   ", done, total, left);
+    if (done == total) std::fprintf(stderr, "\n");
+  };
+  experiment::ExperimentResult r;
+  try {
+    r = experiment::run_experiment(config, options, progress);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  const MethodScore paper = r.paper.score();
+  const MethodScore model = r.model.score();
+
+  if (!out_dir.empty()) {
+    for (const CaseResult& c : r.cases) {
+      char name[64];
+      std::snprintf(name, sizeof name, "grasp_d%.0f_n%d.csv", c.diameter_mm, c.node);
+      write_case_csv(out_dir / name, c);
+    }
+    write_experiment_figures(out_dir, r);
+  }
+
+  if (o.json) {
+    json cases = json::array();
+    for (const CaseResult& c : r.cases) {
+      for (const auto& [method, sums] : {std::pair{"paper", &c.paper}, {"model", &c.model}}) {
+        json row = score_json(sums->score());
+        row["diameter_mm"] = c.diameter_mm;
+        row["node"] = c.node;
+        row["method"] = method;
+        cases.push_back(row);
+      }
+    }
+    json doc = {
+        {"config", config.source},
+        {"modulus_error", o.modulus_error},
+        {"seed", o.seed},
+        {"final_force_n", o.final_force_n > 0.0 ? o.final_force_n : config.grasp.final_force_n},
+        {"cases", cases},
+        {"overall", {{"paper", score_json(paper)}, {"model", score_json(model)}}},
+        {"tables_seconds", r.tables_seconds},
+        {"grasps_seconds", r.grasps_seconds}};
+    std::cout << doc.dump(2) << "\n";
+    return 0;
+  }
+  std::printf(
+      "ropegrip experiment: %s, modulus error %+.1f %%, seed %llu, %zu grasps x 3 fingers\n",
+      config.source.c_str(), 100.0 * o.modulus_error, static_cast<unsigned long long>(o.seed),
+      r.cases.size());
+  std::printf(
+      "force errors over samples above 5 %% of each finger's peak, against the twin's "
+      "true force\n\n");
+  std::printf("%-14s %-6s %7s %7s %7s %7s %8s %8s %7s %8s\n", "case", "method", "mean%", "init%",
+              "mid%", "end%", "rms_N", "max_N", "node%", "loc_mm");
+  for (const CaseResult& c : r.cases) {
+    char label[32];
+    std::snprintf(label, sizeof label, "D%.0f node %d", c.diameter_mm, c.node);
+    print_row(label, "paper", c.paper.score());
+    print_row(label, "model", c.model.score());
+  }
+  std::printf("\n");
+  print_row("overall", "paper", paper);
+  print_row("overall", "model", model);
+  std::printf("\ntables %.1f s, grasps %.1f s (%d threads)\n", r.tables_seconds, r.grasps_seconds,
+              o.threads);
+  if (!out_dir.empty()) std::printf("wrote %s\n", out_dir.string().c_str());
+  return 0;
+}
+
+}  // namespace ropegrip::cli

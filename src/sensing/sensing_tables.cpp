@@ -1,0 +1,266 @@
+#include "ropegrip/sensing/sensing_tables.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <type_traits>
+
+namespace ropegrip::sensing {
+namespace {
+
+// One description of the payload layout, walked by the writer, the reader
+// and the size count alike, so the three cannot disagree.
+template <class Visitor>
+void visit_fields(SensingTables& t, Visitor& v) {
+  v(t.microsteps_per_mm);
+  v(t.backlash_mm);
+  v(t.linkage_travel_step_mm);
+  v(t.linkage_points);
+  for (float& a : t.finger_angle_rad) v(a);
+  v(t.counts_per_rope_mm);
+  v(t.adc_modulus);
+  v(t.noise_counts);
+  v(t.detect_threshold_counts);
+  v(t.detect_consecutive);
+  v(t.baseline_readings);
+  v(t.completion_readings);
+  v(t.smoothing_readings);
+  v(t.tip_x_mm);
+  v(t.tip_y_mm);
+  v(t.node_count);
+  v(t.prior_node_index);
+  for (PaperNode& n : t.nodes) {
+    v(n.node_id);
+    v(n.s_mm);
+    v(n.distance_to_tip_mm);
+    v(n.k_i9_n_per_mm);
+    v(n.rope_mm_per_n);
+    v(n.tip_dx_mm_per_n);
+    v(n.tip_dy_mm_per_n);
+    v(n.tip_rotation_rad_per_n);
+  }
+  v(t.table_diameter_mm);
+  v(t.flank_length_mm);
+  v(t.column_count);
+  v(t.level_count);
+  v(t.rope_sign);
+  for (float& l : t.level_counts) v(l);
+  for (float& s : t.column_s_mm) v(s);
+  for (std::uint8_t& n : t.column_levels) v(n);
+  for (auto& row : t.rotation)
+    for (std::int16_t& x : row) v(x);
+  for (auto& row : t.force)
+    for (std::int16_t& x : row) v(x);
+  for (auto& row : t.position)
+    for (std::int16_t& x : row) v(x);
+}
+
+struct SizeCounter {
+  std::size_t bytes = 0;
+  template <class T>
+  void operator()(T&) {
+    bytes += sizeof(T);
+  }
+};
+
+template <class T>
+std::uint32_t to_bits(T value) {
+  if constexpr (sizeof(T) == 4) {
+    std::uint32_t bits = 0;
+    std::memcpy(&bits, &value, 4);
+    return bits;
+  } else {
+    return static_cast<std::uint32_t>(static_cast<std::make_unsigned_t<T>>(value));
+  }
+}
+
+struct Writer {
+  std::uint8_t* out;
+  template <class T>
+  void operator()(T& value) {
+    const std::uint32_t bits = to_bits(value);
+    for (std::size_t b = 0; b < sizeof(T); ++b) *out++ = static_cast<std::uint8_t>(bits >> (8 * b));
+  }
+};
+
+struct Reader {
+  const std::uint8_t* in;
+  template <class T>
+  void operator()(T& value) {
+    std::uint32_t bits = 0;
+    for (std::size_t b = 0; b < sizeof(T); ++b)
+      bits |= static_cast<std::uint32_t>(*in++) << (8 * b);
+    if constexpr (sizeof(T) == 4) {
+      std::memcpy(&value, &bits, 4);
+    } else {
+      value = static_cast<T>(static_cast<std::make_unsigned_t<T>>(bits));
+    }
+  }
+};
+
+void put_u16(std::uint8_t* p, std::uint16_t v) {
+  p[0] = static_cast<std::uint8_t>(v);
+  p[1] = static_cast<std::uint8_t>(v >> 8);
+}
+void put_u32(std::uint8_t* p, std::uint32_t v) {
+  for (int b = 0; b < 4; ++b) p[b] = static_cast<std::uint8_t>(v >> (8 * b));
+}
+std::uint16_t get_u16(const std::uint8_t* p) {
+  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
+}
+std::uint32_t get_u32(const std::uint8_t* p) {
+  std::uint32_t v = 0;
+  for (int b = 0; b < 4; ++b) v |= static_cast<std::uint32_t>(p[b]) << (8 * b);
+  return v;
+}
+
+std::size_t payload_size() {
+  static SensingTables scratch;  // layout only; never read
+  SizeCounter counter;
+  visit_fields(scratch, counter);
+  return counter.bytes;
+}
+
+constexpr std::uint8_t kMagic[4] = {'R', 'G', 'S', 'T'};
+
+bool finite_in(float v, float lo, float hi) {
+  return std::isfinite(v) && v >= lo && v <= hi;
+}
+
+TablesCheck bad(const char* field, int index = -1) {
+  return {TablesStatus::kBadValue, field, index};
+}
+
+}  // namespace
+
+const char* to_string(TablesStatus status) {
+  switch (status) {
+    case TablesStatus::kOk:
+      return "ok";
+    case TablesStatus::kTooShort:
+      return "blob shorter than its header or stated length";
+    case TablesStatus::kBadMagic:
+      return "not a sensing-table blob (magic is not RGST)";
+    case TablesStatus::kBadVersion:
+      return "unsupported sensing-table format version";
+    case TablesStatus::kBadLength:
+      return "payload length does not match the format version";
+    case TablesStatus::kBadCrc:
+      return "CRC-32 mismatch (corrupted blob)";
+    case TablesStatus::kBadValue:
+      return "a field is outside its range";
+    case TablesStatus::kBufferTooSmall:
+      return "output buffer too small for the blob";
+  }
+  return "unknown status";
+}
+
+std::uint32_t crc32(const std::uint8_t* data, std::size_t size, std::uint32_t crc) {
+  // Bitwise, table-free: 1 KB of flash saved, and blobs are checked once.
+  crc = ~crc;
+  for (std::size_t i = 0; i < size; ++i) {
+    crc ^= data[i];
+    for (int b = 0; b < 8; ++b) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+  }
+  return ~crc;
+}
+
+TablesCheck check_tables(const SensingTables& t) {
+  if (!finite_in(t.microsteps_per_mm, 1.0f, 1e6f)) return bad("microsteps_per_mm");
+  if (!finite_in(t.backlash_mm, 0.0f, 10.0f)) return bad("backlash_mm");
+  if (!finite_in(t.linkage_travel_step_mm, 1e-3f, 100.0f)) return bad("linkage_travel_step_mm");
+  if (t.linkage_points < 3 || t.linkage_points > kMaxLinkagePoints) return bad("linkage_points");
+  for (int k = 0; k < t.linkage_points; ++k) {
+    if (!finite_in(t.finger_angle_rad[k], -3.2f, 3.2f)) return bad("finger_angle_rad", k);
+    if (k > 0 && !(t.finger_angle_rad[k] > t.finger_angle_rad[k - 1]))
+      return bad("finger_angle_rad", k);  // closing must turn the finger monotonically
+  }
+  if (!finite_in(t.counts_per_rope_mm, 1e-3f, 1e6f)) return bad("counts_per_rope_mm");
+  if (t.adc_modulus < 16) return bad("adc_modulus");
+  if (!finite_in(t.noise_counts, 0.0f, 1000.0f)) return bad("noise_counts");
+  if (!finite_in(t.detect_threshold_counts, 0.5f, 1000.0f)) return bad("detect_threshold_counts");
+  if (t.detect_consecutive < 1) return bad("detect_consecutive");
+  if (t.baseline_readings < 1) return bad("baseline_readings");
+  if (t.completion_readings < 1) return bad("completion_readings");
+  if (!finite_in(t.smoothing_readings, 1.0f, 10000.0f)) return bad("smoothing_readings");
+  if (!finite_in(t.tip_x_mm, -1e4f, 1e4f)) return bad("tip_x_mm");
+  if (!finite_in(t.tip_y_mm, 1.0f, 1e4f)) return bad("tip_y_mm");
+  if (t.node_count < 1 || t.node_count > kMaxContactNodes) return bad("node_count");
+  if (t.prior_node_index >= t.node_count) return bad("prior_node_index");
+  for (int i = 0; i < t.node_count; ++i) {
+    const PaperNode& n = t.nodes[i];
+    if (n.node_id < 1) return bad("nodes.node_id", i);
+    if (!finite_in(n.s_mm, 0.0f, 1e4f) || (i > 0 && !(n.s_mm > t.nodes[i - 1].s_mm)))
+      return bad("nodes.s_mm", i);
+    if (!finite_in(n.distance_to_tip_mm, 0.0f, 1e4f)) return bad("nodes.distance_to_tip_mm", i);
+    if (!finite_in(n.k_i9_n_per_mm, 0.0f, 1e6f)) return bad("nodes.k_i9_n_per_mm", i);
+    if (!finite_in(n.rope_mm_per_n, -1e3f, 1e3f)) return bad("nodes.rope_mm_per_n", i);
+    if (!finite_in(n.tip_dx_mm_per_n, -1e3f, 1e3f)) return bad("nodes.tip_dx_mm_per_n", i);
+    if (!finite_in(n.tip_dy_mm_per_n, -1e3f, 1e3f)) return bad("nodes.tip_dy_mm_per_n", i);
+    if (!finite_in(n.tip_rotation_rad_per_n, -10.0f, 10.0f))
+      return bad("nodes.tip_rotation_rad_per_n", i);
+  }
+  if (!finite_in(t.table_diameter_mm, 1.0f, 1e4f)) return bad("table_diameter_mm");
+  if (!finite_in(t.flank_length_mm, 1.0f, 1e4f)) return bad("flank_length_mm");
+  if (t.column_count < 2 || t.column_count > kMaxColumns) return bad("column_count");
+  if (t.level_count < 2 || t.level_count > kMaxLevels) return bad("level_count");
+  if (t.rope_sign != 1 && t.rope_sign != -1) return bad("rope_sign");
+  for (int k = 0; k < t.level_count; ++k) {
+    if (!finite_in(t.level_counts[k], 0.5f, 1e5f) ||
+        (k > 0 && !(t.level_counts[k] > t.level_counts[k - 1])))
+      return bad("level_counts", k);
+  }
+  for (int j = 0; j < t.column_count; ++j) {
+    if (!finite_in(t.column_s_mm[j], 0.0f, t.flank_length_mm) ||
+        (j > 0 && !(t.column_s_mm[j] > t.column_s_mm[j - 1])))
+      return bad("column_s_mm", j);
+    if (t.column_levels[j] > t.level_count) return bad("column_levels", j);
+    for (int k = 0; k < t.column_levels[j]; ++k) {
+      // Along a column the finger turns further and pushes harder.
+      if (k > 0 && !(t.rotation[j][k] > t.rotation[j][k - 1])) return bad("rotation", j);
+      if (!(t.force[j][k] > 0) || (k > 0 && !(t.force[j][k] > t.force[j][k - 1])))
+        return bad("force", j);
+      if (t.position[j][k] < 0) return bad("position", j);
+    }
+  }
+  return {};
+}
+
+std::size_t tables_blob_size() {
+  return kTablesHeaderBytes + payload_size() + 4;
+}
+
+TablesStatus serialize_tables(const SensingTables& tables, std::uint8_t* out, std::size_t capacity,
+                              std::size_t* written) {
+  const std::size_t total = tables_blob_size();
+  if (capacity < total) return TablesStatus::kBufferTooSmall;
+  std::memcpy(out, kMagic, 4);
+  put_u16(out + 4, kTablesFormatVersion);
+  put_u32(out + 6, static_cast<std::uint32_t>(payload_size()));
+  SensingTables copy = tables;  // the visitor takes non-const references
+  Writer w{out + kTablesHeaderBytes};
+  visit_fields(copy, w);
+  put_u32(out + total - 4, crc32(out, total - 4));
+  if (written != nullptr) *written = total;
+  return TablesStatus::kOk;
+}
+
+TablesCheck parse_tables(const std::uint8_t* blob, std::size_t size, SensingTables* out) {
+  if (size < kTablesHeaderBytes + 4) return {TablesStatus::kTooShort, "blob", -1};
+  if (std::memcmp(blob, kMagic, 4) != 0) return {TablesStatus::kBadMagic, "magic", -1};
+  if (get_u16(blob + 4) != kTablesFormatVersion) return {TablesStatus::kBadVersion, "version", -1};
+  const std::uint32_t length = get_u32(blob + 6);
+  if (length != payload_size()) return {TablesStatus::kBadLength, "length", -1};
+  const std::size_t total = kTablesHeaderBytes + length + 4;
+  if (size < total) return {TablesStatus::kTooShort, "blob", -1};
+  if (crc32(blob, total - 4) != get_u32(blob + total - 4))
+    return {TablesStatus::kBadCrc, "crc", -1};
+  SensingTables parsed;
+  Reader r{blob + kTablesHeaderBytes};
+  visit_fields(parsed, r);
+  const TablesCheck check = check_tables(parsed);
+  if (check.status != TablesStatus::kOk) return check;
+  *out = parsed;
+  return {};
+}
+
+}  // namespace ropegrip::sensing

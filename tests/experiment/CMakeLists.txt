@@ -1,0 +1,1 @@
+ropegrip_test(experiment_test SOURCES experiment_test.cpp DEPS ropegrip_experiment)

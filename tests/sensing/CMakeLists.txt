@@ -1,0 +1,3 @@
+ropegrip_test(sensing_tables_test SOURCES sensing_tables_test.cpp
+  DEPS ropegrip_sensing ropegrip_sensing_offline)
+ropegrip_test(finger_sensing_test SOURCES finger_sensing_test.cpp DEPS ropegrip_sensing)

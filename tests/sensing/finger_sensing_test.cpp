@@ -1,0 +1,223 @@
+// The sensing update on synthetic signals from hand-made tables: detection
+// timing and robustness, the three grasp moments, the location fit and the
+// force, wrapped ADC codes and the drive's backlash.
+#include "ropegrip/sensing/finger_sensing.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "synthetic_tables.hpp"
+
+namespace ropegrip::sensing {
+namespace {
+
+using testing::kAnglePerMm;
+using testing::kCountsPerN;
+using testing::kSlope;
+using testing::synthetic_tables;
+
+// A stream: the drive closes at `steps_per_tick` after `still` ticks; the
+// object is touched at finger angle `contact_rad`; signal slope as column j.
+struct Stream {
+  int still = 300;
+  int steps_per_tick = 4;
+  float contact_rad = 0.05f;
+  float slope = kSlope[1];
+  float noise = 0.5f;
+  float offset = 2048.3f;
+  int stop_after = -1;  // tick at which the drive stops (−1: never)
+  std::uint32_t seed = 7;
+};
+
+struct StreamRun {
+  std::vector<FingerReadout> readouts;
+  std::vector<float> true_counts;
+  std::vector<float> angle;
+  int onset_tick = -1;
+};
+
+StreamRun feed(const SensingTables& t, const Stream& s, int ticks) {
+  std::mt19937 rng(s.seed);
+  std::normal_distribution<float> noise(0.0f, 1.0f);
+  DriveTracker drive;
+  FingerSensing finger;
+  StreamRun r;
+  std::int32_t microsteps = 0;
+  for (int k = 0; k < ticks; ++k) {
+    if (k >= s.still && (s.stop_after < 0 || k < s.stop_after)) microsteps += s.steps_per_tick;
+    drive.update(t, microsteps);
+    const float turn = drive.finger_angle_rad() - s.contact_rad;
+    const float counts = turn > 0.0f ? s.slope * turn : 0.0f;
+    if (counts > 0.0f && r.onset_tick < 0) r.onset_tick = k;
+    float code = std::round(s.offset + counts + s.noise * noise(rng));
+    code = std::fmod(code, 4096.0f);
+    if (code < 0.0f) code += 4096.0f;
+    r.readouts.push_back(finger.update(t, drive, static_cast<std::uint16_t>(code),
+                                       static_cast<std::uint32_t>(k) * 1000u));
+    r.true_counts.push_back(counts);
+    r.angle.push_back(drive.finger_angle_rad());
+  }
+  return r;
+}
+
+int first_contact(const StreamRun& r) {
+  for (size_t k = 0; k < r.readouts.size(); ++k)
+    if (r.readouts[k].contact) return static_cast<int>(k);
+  return -1;
+}
+
+TEST(DriveTracker, TakesUpThePlayBeforeTheFingerTurns) {
+  const SensingTables t = synthetic_tables();
+  DriveTracker d;
+  d.update(t, 0);
+  EXPECT_FALSE(d.moving());
+  d.update(t, 19);  // 0.0475 mm: inside the 0.05 mm play
+  EXPECT_TRUE(d.moving());
+  EXPECT_FLOAT_EQ(d.finger_angle_rad(), 0.0f);
+  d.update(t, 400 + 20);  // 1.05 mm: 1 mm past the play
+  EXPECT_NEAR(d.finger_angle_rad(), kAnglePerMm * 1.0f, 1e-6f);
+  d.update(t, 400);  // reversing: the play opens first, the links stay
+  EXPECT_NEAR(d.finger_angle_rad(), kAnglePerMm * 1.0f, 1e-6f);
+  d.update(t, 0);
+  EXPECT_NEAR(d.finger_angle_rad(), 0.0f, 1e-6f);
+}
+
+TEST(FingerSensing, NoFalseContactInLongFreeMotion) {
+  const SensingTables t = synthetic_tables();
+  Stream s;
+  s.contact_rad = 10.0f;  // never touched
+  for (std::uint32_t seed = 1; seed <= 3; ++seed) {
+    s.seed = seed;
+    const StreamRun r = feed(t, s, 20000);
+    EXPECT_EQ(first_contact(r), -1) << "seed " << seed;
+    EXPECT_EQ(r.readouts.back().moment, GraspMoment::kApproach);
+  }
+}
+
+TEST(FingerSensing, DetectsContactSoonAfterTheSignalPassesTheThreshold) {
+  const SensingTables t = synthetic_tables();
+  Stream s;
+  const StreamRun r = feed(t, s, 1500);
+  ASSERT_GT(r.onset_tick, 0);
+  const int detected = first_contact(r);
+  ASSERT_GT(detected, r.onset_tick);
+  // The signal needs threshold / (slope · turn per tick) ticks, then three
+  // readings in a row; noise may add or take a few.
+  const float per_tick = s.slope * kAnglePerMm * s.steps_per_tick / t.microsteps_per_mm;
+  const float expected = static_cast<float>(r.onset_tick) + 3.0f / per_tick + 2.0f;
+  EXPECT_NEAR(static_cast<float>(detected), expected, 12.0f);
+  EXPECT_EQ(r.readouts[static_cast<size_t>(detected)].moment, GraspMoment::kContact);
+  EXPECT_EQ(r.readouts[300].moment, GraspMoment::kApproach);
+  EXPECT_EQ(r.readouts[100].moment, GraspMoment::kInitial);
+}
+
+TEST(FingerSensing, ABacklashJoltOrOneNoisyReadingDoesNotStartAContact) {
+  const SensingTables t = synthetic_tables();
+  DriveTracker drive;
+  FingerSensing f;
+  for (int k = 0; k < 400; ++k) {
+    drive.update(t, k < 200 ? 0 : 4 * (k - 200));
+    // Isolated spikes of 10 counts every 50 readings.
+    const std::uint16_t code = (k > 200 && k % 50 == 0) ? 2058 : 2048;
+    f.update(t, drive, code, static_cast<std::uint32_t>(k) * 1000u);
+    EXPECT_FALSE(f.readout().contact) << "reading " << k;
+  }
+}
+
+TEST(FingerSensing, LocatesTheColumnAndEstimatesTheForce) {
+  const SensingTables t = synthetic_tables();
+  for (int j = 0; j < 3; ++j) {
+    Stream s;
+    s.slope = kSlope[j];
+    s.seed = 11u + static_cast<std::uint32_t>(j);
+    // Turn far enough to reach the top level.
+    const StreamRun r = feed(t, s, 300 + 1400);
+    const FingerReadout& end = r.readouts.back();
+    ASSERT_TRUE(end.contact) << "column " << j;
+    EXPECT_EQ(end.model.flags & kFlagLocationPending, 0) << "column " << j;
+    EXPECT_NEAR(end.model.first_contact_s_mm, t.column_s_mm[j], 2.0f) << "column " << j;
+    const float truth_n = r.true_counts.back() / kCountsPerN[j];
+    if (r.true_counts.back() < t.level_counts[t.level_count - 1]) {
+      EXPECT_NEAR(end.model.force_n, truth_n, 0.02f * truth_n) << "column " << j;
+    }
+    EXPECT_GT(end.model.confidence, 0.2f) << "column " << j;
+    EXPECT_EQ(end.model.node_id, t.nodes[j].node_id);
+  }
+}
+
+TEST(FingerSensing, PaperMethodWaitsForTheTopToTurnThenReadsEq6AtItsNode) {
+  const SensingTables t = synthetic_tables();
+  Stream s;
+  const StreamRun r = feed(t, s, 1500);
+  const int detected = first_contact(r);
+  ASSERT_GT(detected, 0);
+  // Just after contact the top has barely turned: the prior node, flagged.
+  const FingerReadout& early = r.readouts[static_cast<size_t>(detected)];
+  EXPECT_NE(early.paper.flags & kFlagLocationPending, 0);
+  EXPECT_EQ(early.paper.node_id, t.nodes[t.prior_node_index].node_id);
+  const FingerReadout& end = r.readouts.back();
+  EXPECT_EQ(end.paper.flags & kFlagLocationPending, 0);
+  const int i = end.paper.node_id - t.nodes[0].node_id;
+  ASSERT_GE(i, 0);
+  ASSERT_LT(i, t.node_count);
+  // F = k_i9 · s_i9 with s_i9 the tip displacement the rope implies (Eq. 6).
+  const float rope_mm = end.rope_counts / t.counts_per_rope_mm;
+  const float force = rope_mm / t.nodes[i].rope_mm_per_n;
+  EXPECT_NEAR(end.paper.force_n, t.nodes[i].k_i9_n_per_mm * force * t.nodes[i].tip_dx_mm_per_n,
+              1e-4f * force);
+  EXPECT_FLOAT_EQ(end.paper.position_s_mm, t.nodes[i].s_mm);
+}
+
+TEST(FingerSensing, WrappedCodesGiveTheSameEstimateAsUnwrapped) {
+  const SensingTables t = synthetic_tables();
+  Stream plain;
+  plain.noise = 0.0f;
+  Stream wrapped = plain;
+  wrapped.offset = 4090.3f;  // the signal runs through 4095 → 0
+  const StreamRun a = feed(t, plain, 1200);
+  const StreamRun b = feed(t, wrapped, 1200);
+  ASSERT_TRUE(a.readouts.back().contact);
+  ASSERT_TRUE(b.readouts.back().contact);
+  EXPECT_FLOAT_EQ(a.readouts.back().model.force_n, b.readouts.back().model.force_n);
+  EXPECT_FLOAT_EQ(a.readouts.back().rope_counts, b.readouts.back().rope_counts);
+}
+
+TEST(FingerSensing, CompletionWhenTheDriveHoldsAndAgainWhenItMoves) {
+  const SensingTables t = synthetic_tables();
+  Stream s;
+  s.stop_after = 1000;
+  const StreamRun r = feed(t, s, 1200);
+  EXPECT_EQ(r.readouts[999].moment, GraspMoment::kContact);
+  EXPECT_EQ(r.readouts[1000 + t.completion_readings - 2].moment, GraspMoment::kContact);
+  EXPECT_EQ(r.readouts[1000 + t.completion_readings + 1].moment, GraspMoment::kComplete);
+  EXPECT_GT(r.readouts.back().complete_time_us, 1000u * 1000u);
+  // The held estimate settles: within the noise (0.1 count of ~15) once the window has passed.
+  const float last = r.readouts.back().model.force_n;
+  EXPECT_NEAR(r.readouts[1150].model.force_n, last, 0.02f * last);
+}
+
+TEST(FingerSensing, ReleaseEndsTheContact) {
+  const SensingTables t = synthetic_tables();
+  DriveTracker drive;
+  FingerSensing f;
+  std::int32_t steps = 0;
+  for (int k = 0; k < 2400; ++k) {
+    steps += k < 300 ? 0 : (k < 1100 ? 4 : -4);
+    if (steps < 0) steps = 0;
+    drive.update(t, steps);
+    const float turn = drive.finger_angle_rad() - 0.05f;
+    const float counts = turn > 0.0f ? kSlope[1] * turn : 0.0f;
+    f.update(t, drive, static_cast<std::uint16_t>(std::lround(2048.0f + counts)),
+             static_cast<std::uint32_t>(k) * 1000u);
+    if (k == 1000) {
+      EXPECT_TRUE(f.readout().contact);
+    }
+  }
+  EXPECT_FALSE(f.readout().contact);
+  EXPECT_EQ(f.readout().moment, GraspMoment::kApproach);
+}
+
+}  // namespace
+}  // namespace ropegrip::sensing

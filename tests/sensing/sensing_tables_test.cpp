@@ -1,0 +1,153 @@
+// The sensing tables: generated from the paper preset, serialised with a
+// version and CRC, and every corrupted or inconsistent blob refused without
+// touching the tables in use.
+#include "ropegrip/sensing/sensing_tables.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <limits>
+#include <string>
+
+#include "ropegrip/model/gripper_config.hpp"
+#include "ropegrip/sensing/offline/table_generator.hpp"
+#include "synthetic_tables.hpp"
+
+namespace ropegrip::sensing {
+namespace {
+
+// The blob tests run on hand-made tables (fast under the sanitizers); the
+// generator is exercised on the preset once.
+const SensingTables& blob_tables() {
+  static const SensingTables tables = testing::synthetic_tables();
+  return tables;
+}
+
+const SensingTables& paper_tables() {
+  // A coarse table keeps the test fast; the generator's code path is the same.
+  static const SensingTables tables = [] {
+    TableOptions o;
+    o.columns = 10;
+    o.levels = 12;
+    o.elements_per_segment = 2;
+    return build_sensing_tables(model::load_preset("paper"), o);
+  }();
+  return tables;
+}
+
+TEST(Crc32, MatchesTheStandardCheckValue) {
+  const char* text = "123456789";
+  EXPECT_EQ(crc32(reinterpret_cast<const std::uint8_t*>(text), 9), 0xCBF43926u);
+  // Chained calls equal one call over the whole.
+  const auto* p = reinterpret_cast<const std::uint8_t*>(text);
+  EXPECT_EQ(crc32(p + 4, 5, crc32(p, 4)), 0xCBF43926u);
+}
+
+TEST(SensingTables, GeneratedFromThePresetAreValidAndCoverTheContactNodes) {
+  const SensingTables& t = paper_tables();
+  EXPECT_EQ(check_tables(t).status, TablesStatus::kOk);
+  EXPECT_EQ(t.node_count, 7);
+  EXPECT_EQ(t.nodes[0].node_id, 10);
+  EXPECT_EQ(t.nodes[6].node_id, 16);
+  EXPECT_GE(t.column_count, 6);
+  EXPECT_EQ(t.level_count, 12);
+  EXPECT_EQ(t.rope_sign, -1);  // the rope shortens when the finger is pressed
+  // 12-bit ADC over 360° on the pulley: counts per mm of rope.
+  EXPECT_NEAR(t.counts_per_rope_mm, 4096.0 / (2.0 * 3.14159265358979) / 6.0, 1.0);
+  // Deeper columns reach the top level with more turn (a longer lever).
+  for (int j = 1; j < t.column_count; ++j) EXPECT_GT(t.column_s_mm[j], t.column_s_mm[j - 1]);
+  EXPECT_GT(t.level_counts[t.level_count - 1], 10.0f * t.level_counts[0]);
+}
+
+TEST(SensingTables, BlobRoundTripsBitExactly) {
+  const SensingTables& t = blob_tables();
+  const std::vector<std::uint8_t> blob = tables_blob(t);
+  EXPECT_EQ(blob.size(), tables_blob_size());
+  SensingTables parsed;
+  const TablesCheck c = parse_tables(blob.data(), blob.size(), &parsed);
+  ASSERT_EQ(c.status, TablesStatus::kOk) << c.field;
+  EXPECT_EQ(tables_blob(parsed), blob);
+  EXPECT_EQ(std::memcmp(&parsed.force, &t.force, sizeof t.force), 0);
+}
+
+TEST(SensingTables, EveryCorruptedByteIsRefusedAndLeavesTheTablesAlone) {
+  const std::vector<std::uint8_t> good = tables_blob(blob_tables());
+  SensingTables in_use = blob_tables();
+  const std::vector<std::uint8_t> before = tables_blob(in_use);
+  for (size_t i = 0; i < good.size(); i += 7) {
+    std::vector<std::uint8_t> bad = good;
+    bad[i] ^= 0x5A;
+    const TablesCheck c = parse_tables(bad.data(), bad.size(), &in_use);
+    EXPECT_NE(c.status, TablesStatus::kOk) << "byte " << i;
+  }
+  EXPECT_EQ(tables_blob(in_use), before);
+}
+
+TEST(SensingTables, TruncatedWrongMagicVersionOrLengthAreNamed) {
+  const std::vector<std::uint8_t> good = tables_blob(blob_tables());
+  SensingTables out;
+  EXPECT_EQ(parse_tables(good.data(), 5, &out).status, TablesStatus::kTooShort);
+  EXPECT_EQ(parse_tables(good.data(), good.size() - 1, &out).status, TablesStatus::kTooShort);
+  std::vector<std::uint8_t> b = good;
+  b[0] = 'X';
+  EXPECT_EQ(parse_tables(b.data(), b.size(), &out).status, TablesStatus::kBadMagic);
+  b = good;
+  b[4] = static_cast<std::uint8_t>(kTablesFormatVersion + 1);
+  EXPECT_EQ(parse_tables(b.data(), b.size(), &out).status, TablesStatus::kBadVersion);
+  b = good;
+  b[6] ^= 1;
+  EXPECT_EQ(parse_tables(b.data(), b.size(), &out).status, TablesStatus::kBadLength);
+  std::uint8_t small[16];
+  std::size_t written = 0;
+  EXPECT_EQ(serialize_tables(blob_tables(), small, sizeof small, &written),
+            TablesStatus::kBufferTooSmall);
+}
+
+TEST(SensingTables, AValidCrcOverInconsistentValuesIsRefusedByField) {
+  SensingTables t = blob_tables();
+  t.level_counts[3] = t.level_counts[2];  // levels must rise
+  std::vector<std::uint8_t> blob(tables_blob_size());
+  std::size_t written = 0;
+  ASSERT_EQ(serialize_tables(t, blob.data(), blob.size(), &written), TablesStatus::kOk);
+  SensingTables out;
+  TablesCheck c = parse_tables(blob.data(), blob.size(), &out);
+  EXPECT_EQ(c.status, TablesStatus::kBadValue);
+  EXPECT_STREQ(c.field, "level_counts");
+  EXPECT_EQ(c.index, 3);
+
+  t = blob_tables();
+  t.counts_per_rope_mm = std::numeric_limits<float>::quiet_NaN();
+  c = check_tables(t);
+  EXPECT_STREQ(c.field, "counts_per_rope_mm");
+  t = blob_tables();
+  t.column_count = kMaxColumns + 1;
+  EXPECT_STREQ(check_tables(t).field, "column_count");
+}
+
+TEST(SensingTables, HeaderCarriesTheSameBytes) {
+  const std::vector<std::uint8_t> blob = tables_blob(blob_tables());
+  const std::string h = tables_header(blob_tables(), "preset:paper");
+  EXPECT_NE(h.find("kSensingTablesBlob[" + std::to_string(blob.size()) + "]"), std::string::npos);
+  EXPECT_NE(h.find("0x52, 0x47, 0x53, 0x54"), std::string::npos);  // "RGST"
+  char last[8];
+  std::snprintf(last, sizeof last, "0x%02x,", blob.back());
+  EXPECT_NE(h.rfind(last), std::string::npos);
+}
+
+TEST(SensingTables, GeneratorOptionsOutOfRangeAreNamed) {
+  const model::GripperConfig c = model::load_preset("paper");
+  TableOptions o;
+  o.columns = 1;
+  try {
+    build_sensing_tables(c, o);
+    FAIL() << "expected invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("table columns 1"), std::string::npos) << e.what();
+  }
+  o = TableOptions{};
+  o.table_diameter_mm = -3.0;
+  EXPECT_THROW(build_sensing_tables(c, o), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace ropegrip::sensing
