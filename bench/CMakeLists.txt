@@ -8,3 +8,4 @@ endfunction()
 
 add_subdirectory(model)
 add_subdirectory(twin)
+add_subdirectory(sensing)

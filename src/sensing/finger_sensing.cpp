@@ -308,14 +308,16 @@ void FingerSensing::fit_location(const SensingTables& t) {
 void FingerSensing::estimate_model(const SensingTables& t) {
   ContactEstimate& e = out_.model;
   e.flags = fitted_ ? kFlagNone : kFlagLocationPending;
-  // Before the fit: the prior location alone.
-  const int count = fitted_ ? hypotheses_ : 1;
+  // Before the fit (a few readings after contact) every column is as
+  // likely: their mean force errs less than any single guess.
+  const int count = fitted_ ? hypotheses_ : t.column_count;
   float force = 0.0f, position = 0.0f, total = 0.0f;
   for (int h = 0; h < count; ++h) {
     const float c =
-        clampf(fitted_ ? hyp_column_[h] : column_, 0.0f, static_cast<float>(t.column_count - 1));
+        clampf(fitted_ ? hyp_column_[h] : static_cast<float>(h), 0.0f,
+               static_cast<float>(t.column_count - 1));
     const float w = fitted_ ? hyp_weight_[h] : 1.0f;
-    if (h > 0 && w < 1e-3f) break;  // sorted: the rest weigh even less
+    if (fitted_ && h > 0 && w < 1e-3f) break;  // sorted: the rest weigh even less
     int j = static_cast<int>(c);
     if (j >= t.column_count - 1) j = t.column_count - 2;
     const float u = c - static_cast<float>(j);
@@ -325,7 +327,7 @@ void FingerSensing::estimate_model(const SensingTables& t) {
     column_response(t, j + 1, smoothed_, &f1, &p1, &beyond1);
     if (h == 0 && ((u < 1.0f && beyond0) || (u > 0.0f && beyond1))) e.flags |= kFlagBeyondTable;
     force += w * lerp(f0, f1, u);
-    if (h == 0) position = lerp(p0, p1, u);
+    if (fitted_ ? h == 0 : std::fabs(c - column_) < 0.5f) position = lerp(p0, p1, u);
     total += w;
   }
   e.force_n = force / total;

@@ -1,0 +1,1 @@
+ropegrip_benchmark(sensing_bench SOURCES sensing_bench.cpp DEPS ropegrip_experiment)
