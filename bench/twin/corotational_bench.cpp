@@ -96,4 +96,21 @@ void BM_FactoriseOnly(benchmark::State& state) {
 }
 BENCHMARK(BM_FactoriseOnly)->Arg(4)->Unit(benchmark::kMicrosecond);
 
+// One back-substitution with the factorisation (K⁻¹ r).
+void BM_SolveOnly(benchmark::State& state) {
+  const PaperFinger p(static_cast<int>(state.range(0)));
+  twin::NonlinearFrameData data(p.model);
+  (void)twin::solve_static(p.model, data, p.load, 20);
+  if (!data.factor.factorize(data.tangent)) {
+    state.SkipWithError("singular");
+    return;
+  }
+  Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(p.model.free_dof_count, 1.0, 2.0);
+  for (auto _ : state) {
+    data.factor.solve_in_place(b);
+    benchmark::DoNotOptimize(b.data());
+  }
+}
+BENCHMARK(BM_SolveOnly)->Arg(4)->Unit(benchmark::kMicrosecond);
+
 }  // namespace

@@ -2,6 +2,7 @@
 // paper's set (3 diameters × 3 contact nodes, three fingers each) ≤ 3 s on
 // 2 cores. Run: build/host-release/bench/twin/grasp_bench
 //   --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+// (docs/twin.md, "Cost", says where the time goes).
 #include <benchmark/benchmark.h>
 
 #include <atomic>
@@ -30,6 +31,25 @@ void BM_OneGrasp(benchmark::State& state) {
   state.counters["newton_iterations"] = static_cast<double>(iterations);
 }
 BENCHMARK(BM_OneGrasp)->Arg(11)->Arg(13)->Arg(14)->Unit(benchmark::kMillisecond);
+
+// The same grasp with Coulomb friction μ = 0.5 (TPU on a printed shell).
+void BM_OneGraspFriction(benchmark::State& state) {
+  const model::GripperConfig config = model::load_preset("paper");
+  twin::GraspCase grasp;
+  grasp.diameter_mm = 90.0;
+  grasp.contact_node = static_cast<int>(state.range(0));
+  grasp.friction_coefficient = 0.5;
+  long ticks = 0, iterations = 0;
+  for (auto _ : state) {
+    const twin::GraspRun run = twin::simulate_grasp(config, grasp);
+    ticks = static_cast<long>(run.samples.size());
+    iterations = run.newton_iterations;
+    benchmark::DoNotOptimize(run.samples.data());
+  }
+  state.counters["ticks"] = static_cast<double>(ticks);
+  state.counters["newton_iterations"] = static_cast<double>(iterations);
+}
+BENCHMARK(BM_OneGraspFriction)->Arg(13)->Unit(benchmark::kMillisecond);
 
 // The paper's nine grasps on two worker threads.
 void BM_PaperGraspSet(benchmark::State& state) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 #include "ropegrip/model/linear_frame.hpp"
 
@@ -95,6 +96,7 @@ double sample_normal(const Carried& p, double xi, const Eigen::Vector2d& c, doub
   const Eigen::Vector2d u = w / r;
   const Eigen::Vector2d g_p = -k * penetration * u;  // ∂E/∂p
   *gradient += p.jacobian.transpose() * g_p;
+  if (hessian == nullptr) return penetration;
   const Eigen::Matrix2d h_p =
       k * u * u.transpose() -
       (k * penetration / r) * (Eigen::Matrix2d::Identity() - u * u.transpose());
@@ -105,22 +107,59 @@ double sample_normal(const Carried& p, double xi, const Eigen::Vector2d& c, doub
   return penetration;
 }
 
-// Regularised Coulomb on one sample: g = (p − P_o)·τ along the circle's
-// tangent τ at the sample; the force F(g) = cap·tanh(k g / cap): stiffness k
-// while sticking, saturating smoothly at the cone μN (a smooth law keeps
-// Newton quadratic through stick–slip). Residual F·τᵀ∂p/∂q. Returns g.
-double sample_friction(const Carried& p, const Eigen::Vector2d& c,
-                       const Eigen::Vector2d& object_point, double k, double cap, double* force,
-                       Vector6* gradient) {
-  const Eigen::Vector2d tau = perp((p.point - c).normalized());
-  const double g = (p.point - object_point).dot(tau);
-  *force = cap > 0.0 ? cap * std::tanh(k * g / cap) : 0.0;
-  if (gradient != nullptr) *gradient += *force * (p.jacobian.transpose() * tau);
-  return g;
+// Regularised Coulomb friction on one sample, one Tresca step per control
+// tick (docs/twin.md, "Friction"). The sample sticks to the object's point
+// P_o; its tangential gap g(p) = (p − P_o)·τ, τ = perp(u), u = (p − c)/r,
+// r = |p − c|, is measured along the circle's tangent at the sample. With the
+// cone C = μN_c fixed over the tick (N_c: the sample's normal force at the
+// last commit) the friction is the gradient of the potential
+//   ψ(g) = C ε log cosh(g/ε),   ψ' = F = C tanh(g/ε),   ψ'' = C (1 − tanh²) / ε,
+// convex in g: stiffness C/ε while sticking, the cone C in slip, ε the slip
+// scale (a length). Gradient and Hessian of g in p, with h = (p − P_o)·u:
+//   ∇g = (1 − h/r) τ,
+//   ∇²g = −((1 − h/r)/r)(u τᵀ + τ uᵀ) − (g/r²) τ τᵀ   (symmetric),
+// so the residual gets F·Jᵀ∇g and the tangent
+//   ψ''·(Jᵀ∇g)(Jᵀ∇g)ᵀ + F·Jᵀ∇²g J + F·∇g·∂²p/∂θ²,
+// symmetric like every other term. (1 − h/r) differs from 1 by the sample's
+// normal motion since it was anchored over the object's radius, ~10⁻⁷.
+struct FrictionForce {
+  double gap_mm = 0.0;
+  double force_n = 0.0;  // F = ψ'(g)
+  Eigen::Vector2d on_finger_n = Eigen::Vector2d::Zero();  // −F ∇g
+};
+
+FrictionForce sample_friction(const Carried& p, double xi, const Eigen::Vector2d& c,
+                              const Eigen::Vector2d& object_point, double cap, double slip_mm,
+                              Vector6* gradient, model::Matrix6d* hessian) {
+  FrictionForce out;
+  const Eigen::Vector2d w = p.point - c;
+  const double r = w.norm();
+  if (!(r > 0.0) || !(cap > 0.0)) return out;
+  const Eigen::Vector2d u = w / r;
+  const Eigen::Vector2d tau = perp(u);
+  const Eigen::Vector2d e = p.point - object_point;
+  const double g = e.dot(tau);
+  const double along = 1.0 - e.dot(u) / r;  // 1 − h/r
+  const Eigen::Vector2d grad_g = along * tau;
+  const double t = std::tanh(g / slip_mm);
+  out.gap_mm = g;
+  out.force_n = cap * t;
+  out.on_finger_n = -out.force_n * grad_g;
+  if (gradient == nullptr) return out;
+  const Vector6 a = p.jacobian.transpose() * grad_g;
+  *gradient += out.force_n * a;
+  if (hessian == nullptr) return out;
+  const Eigen::Matrix2d hess_g =
+      -(along / r) * (u * tau.transpose() + tau * u.transpose()) - (g / (r * r)) * tau * tau.transpose();
+  hessian->noalias() += (cap * (1.0 - t * t) / slip_mm) * a * a.transpose();
+  hessian->noalias() += out.force_n * (p.jacobian.transpose() * hess_g * p.jacobian);
+  (*hessian)(2, 2) += out.force_n * grad_g.dot(-(1.0 - xi) * p.turned_a);
+  (*hessian)(5, 5) += out.force_n * grad_g.dot(-xi * p.turned_b);
+  return out;
 }
 
 // Friction at or beyond this share of the cone counts as slip; commit()
-// keeps each anchor's gap below the gap that gives it.
+// keeps each anchor's gap below the gap that gives it, ε·atanh(0.99) = 2.65 ε.
 constexpr double kSlipShare = 0.99;
 
 }  // namespace
@@ -147,6 +186,22 @@ CircleContact::CircleContact(const model::FingerGeometry& g, const model::Finger
   // The foot itself is clamped: a sample there could push on nothing.
   for (int n : surface_nodes_) node_ref_mm_.push_back(mesh.nodes_mm[static_cast<size_t>(n)]);
   anchors_.resize(samples_.size());
+  touched_.assign(samples_.size(), 0);
+  element_anchors_.assign(mesh.contact_flank_elements.size(), 0);
+}
+
+void CircleContact::set_friction(double coefficient, double slip_mm) {
+  if (!(coefficient >= 0.0) || !std::isfinite(coefficient) || !(slip_mm > 0.0) ||
+      !std::isfinite(slip_mm)) {
+    throw std::invalid_argument(
+        "CircleContact::set_friction: expected a coefficient >= 0 and a positive slip scale");
+  }
+  friction_ = coefficient;
+  slip_mm_ = slip_mm;
+}
+
+double CircleContact::stick_gap_limit_mm() const {
+  return slip_mm_ * std::atanh(kSlipShare);
 }
 
 void CircleContact::set_circle(const Eigen::Vector2d& from, const Eigen::Vector2d& to,
@@ -174,100 +229,135 @@ Eigen::Vector2d CircleContact::object_to_finger(const Eigen::Vector2d& p, double
   return c + rotated(p, angle_from_ + lf * (angle_to_ - angle_from_));
 }
 
+template <class Visit>
+void CircleContact::for_each_sample_near(const Eigen::VectorXd& q, const Eigen::Vector2d& c,
+                                         Visit&& visit) const {
+  // Samples are stored element by element (kSamplesPerElement each): the
+  // element's ends once, then its samples if the circle can reach the
+  // element or one of them carries friction.
+  double dofs[6];
+  const double reach = radius_ + offset_mm_.norm();
+  for (size_t first = 0, element = 0; first < samples_.size();
+       first += kSamplesPerElement, ++element) {
+    const size_t segment = samples_[first].segment;
+    gather(q, surface_nodes_[segment], surface_nodes_[segment + 1], dofs);
+    const bool anchored = element_anchors_[element] > 0;
+    // Every surface point is within |o| of the centre line between the
+    // nodes: a cheap test first, without turning the offsets.
+    if (!anchored && !(segment_distance(node_ref_mm_[segment] + Eigen::Vector2d(dofs[0], dofs[1]),
+                                        node_ref_mm_[segment + 1] + Eigen::Vector2d(dofs[3], dofs[4]),
+                                        c) < reach)) {
+      continue;
+    }
+    const ElementEnds element_ends =
+        ends(node_ref_mm_[segment], node_ref_mm_[segment + 1], offset_mm_, dofs);
+    if (!anchored && !(segment_distance(element_ends.sa, element_ends.sb, c) < radius_)) continue;
+    const size_t last = std::min(samples_.size(), first + kSamplesPerElement);
+    for (size_t i = first; i < last; ++i) visit(i, carry(element_ends, samples_[i].xi));
+  }
+}
+
 void CircleContact::add(const NonlinearFrameModel&, const Eigen::VectorXd& q, double load_factor,
                         Eigen::VectorXd& residual, TangentAccumulator& k) {
   const Eigen::Vector2d c = from_ + load_factor * (to_ - from_);
-  size_t last_element = samples_.size();  // none yet
-  ElementEnds element_ends;
-  bool element_near = false;
-  double dofs[6];
-  for (size_t i = 0; i < samples_.size(); ++i) {
+  for_each_sample_near(q, c, [&](size_t i, const Carried& p) {
     const Sample& smp = samples_[i];
-    const int na = surface_nodes_[smp.segment];
-    const int nb = surface_nodes_[smp.segment + 1];
-    if (smp.segment != last_element) {
-      // Once per element: its ends, and whether the circle can reach it.
-      last_element = smp.segment;
-      gather(q, na, nb, dofs);
-      element_ends =
-          ends(node_ref_mm_[smp.segment], node_ref_mm_[smp.segment + 1], offset_mm_, dofs);
-      element_near = segment_distance(element_ends.sa, element_ends.sb, c) < radius_;
-    }
-    if (!element_near) continue;
-    const Carried p = carry(element_ends, smp.xi);
     Vector6 g = Vector6::Zero();
     model::Matrix6d h = model::Matrix6d::Zero();
-    const double penetration = sample_normal(p, smp.xi, c, radius_, stiffness_, &g, &h);
-    if (penetration <= 0.0) continue;
+    model::Matrix6d* hessian = k.active() ? &h : nullptr;
+    const double penetration = sample_normal(p, smp.xi, c, radius_, stiffness_, &g, hessian);
     const Anchor& a = anchors_[i];
-    if (a.active && friction_ > 0.0) {
-      // The cone follows the sample's present normal force, so friction
-      // fades with it as the sample leaves the object (no step). Its tangent
-      // by central differences of the force (6 DOFs).
-      const Eigen::Vector2d po = object_to_finger(a.object_point, load_factor);
-      const double cap = friction_ * stiffness_ * penetration;
-      double force = 0.0;
-      sample_friction(p, c, po, stiffness_, cap, &force, &g);
-      const double step = 1e-7;
-      model::Matrix6d hf;
-      for (int j = 0; j < 6; ++j) {
-        Vector6 gp = Vector6::Zero(), gm = Vector6::Zero();
-        const double saved = dofs[j];
-        // The cone moves with the perturbed state's penetration too.
-        auto perturbed = [&](double value, Vector6* out) {
-          dofs[j] = value;
-          const Carried pj = carry(node_ref_mm_[smp.segment], node_ref_mm_[smp.segment + 1],
-                                   offset_mm_, smp.xi, dofs);
-          const double cap_j = friction_ * stiffness_ * std::max(0.0, radius_ - (pj.point - c).norm());
-          sample_friction(pj, c, po, stiffness_, cap_j, &force, out);
-        };
-        perturbed(saved + step, &gp);
-        perturbed(saved - step, &gm);
-        dofs[j] = saved;
-        hf.col(j) = (gp - gm) / (2.0 * step);
-      }
-      h += 0.5 * (hf + hf.transpose());
+    // Friction acts on the samples anchored at the last commit, in contact
+    // now or not (Tresca step: contact set and cones of the last tick).
+    const bool friction = a.active && friction_ > 0.0;
+    if (penetration <= 0.0 && !friction) return;
+    if (friction) {
+      sample_friction(p, smp.xi, c, object_to_finger(a.object_point, load_factor),
+                      friction_ * a.normal_force_n, slip_mm_, &g, hessian);
     }
+    const int na = surface_nodes_[smp.segment];
+    const int nb = surface_nodes_[smp.segment + 1];
     residual.segment<3>(dof_index(na, 0)) += g.head<3>();
     residual.segment<3>(dof_index(nb, 0)) += g.tail<3>();
-    k.add_pair(na, nb, h);
-  }
+    if (hessian != nullptr) k.add_pair(na, nb, h);
+  });
 }
 
 void CircleContact::clear_friction() {
   for (Anchor& a : anchors_) a = Anchor{};
+  std::fill(element_anchors_.begin(), element_anchors_.end(), 0);
 }
 
-void CircleContact::commit(const Eigen::VectorXd& q) {
+FrictionCommit CircleContact::commit(const Eigen::VectorXd& q) {
+  FrictionCommit report;
+  std::fill(touched_.begin(), touched_.end(), 0);
   // The object's frame in the finger frame at λ = 1: centre to_, angle angle_to_.
   auto to_object = [&](const Eigen::Vector2d& p) { return rotated(p - to_, -angle_to_); };
-  for (size_t i = 0; i < samples_.size(); ++i) {
-    Anchor& a = anchors_[i];
-    const Eigen::Vector2d p = sample_point(q, samples_[i]);
-    const double penetration = radius_ - (p - to_).norm();
-    if (penetration <= 0.0 || friction_ <= 0.0) {
-      a = Anchor{};
-      continue;
-    }
-    if (a.active) {
-      // Keep the elastic gap inside the friction cone: what exceeds it slipped.
-      const Eigen::Vector2d po = to_ + rotated(a.object_point, angle_to_);
-      const Eigen::Vector2d tau = perp((p - to_).normalized());
-      const double g = (p - po).dot(tau);
-      const double gc = friction_ * penetration * std::atanh(kSlipShare);
-      if (std::abs(g) > gc) a.object_point = to_object(p - (g > 0.0 ? gc : -gc) * tau);
-    } else {
-      a.active = true;
-      a.object_point = to_object(p);
-    }
-    a.normal_force_n = stiffness_ * penetration;
+  const double limit = stick_gap_limit_mm();
+  if (friction_ > 0.0) {
+    for_each_sample_near(q, to_, [&](size_t i, const Carried& carried) {
+      const Eigen::Vector2d& p = carried.point;
+      const double penetration = radius_ - (p - to_).norm();
+      if (penetration <= 0.0) return;  // left the object: forgotten below
+      touched_[i] = 1;
+      Anchor& a = anchors_[i];
+      if (a.active) {
+        // Slip corrector: keep the elastic gap within the stick limit; what
+        // exceeds it has slipped.
+        ++report.anchored;
+        const Eigen::Vector2d po = to_ + rotated(a.object_point, angle_to_);
+        const Eigen::Vector2d tau = perp((p - to_).normalized());
+        const double g = (p - po).dot(tau);
+        if (std::abs(g) > limit) {
+          a.object_point = to_object(p - (g > 0.0 ? limit : -limit) * tau);
+          report.changed = true;
+          ++report.slipped;
+          report.max_slip_mm = std::max(report.max_slip_mm, std::abs(g) - limit);
+          report.slipped_normal_force_n += stiffness_ * penetration;
+        }
+      } else {
+        a.active = true;
+        a.object_point = to_object(p);
+        ++report.new_anchors;
+        report.changed = true;
+      }
+      const double normal = stiffness_ * penetration;
+      if (normal != a.normal_force_n) report.changed = true;
+      a.normal_force_n = normal;
+    });
   }
+  std::fill(element_anchors_.begin(), element_anchors_.end(), 0);
+  for (size_t i = 0; i < anchors_.size(); ++i) {
+    if (!touched_[i]) {
+      if (anchors_[i].active) report.changed = true;
+      anchors_[i] = Anchor{};
+    } else {
+      ++element_anchors_[i / kSamplesPerElement];
+    }
+  }
+  return report;
 }
 
 double CircleContact::clearance_mm(const Eigen::VectorXd& q) const {
   double best = std::numeric_limits<double>::infinity();
-  for (const Sample& smp : samples_) {
-    best = std::min(best, (sample_point(q, smp) - to_).norm() - radius_);
+  double dofs[6];
+  for (size_t first = 0; first < samples_.size(); first += kSamplesPerElement) {
+    const size_t segment = samples_[first].segment;
+    gather(q, surface_nodes_[segment], surface_nodes_[segment + 1], dofs);
+    // No sample of the element is nearer than the centre line between its
+    // nodes less |o|, nor than the segment through its surface ends.
+    if (segment_distance(node_ref_mm_[segment] + Eigen::Vector2d(dofs[0], dofs[1]),
+                         node_ref_mm_[segment + 1] + Eigen::Vector2d(dofs[3], dofs[4]), to_) -
+            offset_mm_.norm() - radius_ >=
+        best) {
+      continue;
+    }
+    const ElementEnds e = ends(node_ref_mm_[segment], node_ref_mm_[segment + 1], offset_mm_, dofs);
+    if (segment_distance(e.sa, e.sb, to_) - radius_ >= best) continue;
+    const size_t last = std::min(samples_.size(), first + kSamplesPerElement);
+    for (size_t i = first; i < last; ++i) {
+      best = std::min(best, (carry(e, samples_[i].xi).point - to_).norm() - radius_);
+    }
   }
   return best;
 }
@@ -276,36 +366,32 @@ ContactResult CircleContact::evaluate(const Eigen::VectorXd& q) const {
   ContactResult r;
   double weighted_s = 0.0;
   double weight = 0.0;
-  for (size_t i = 0; i < samples_.size(); ++i) {
+  for_each_sample_near(q, to_, [&](size_t i, const Carried& p) {
     const Sample& smp = samples_[i];
-    double dofs[6];
-    gather(q, surface_nodes_[smp.segment], surface_nodes_[smp.segment + 1], dofs);
-    const Carried p =
-        carry(node_ref_mm_[smp.segment], node_ref_mm_[smp.segment + 1], offset_mm_, smp.xi, dofs);
     const Eigen::Vector2d w = p.point - to_;
     const double penetration = radius_ - w.norm();
-    if (penetration <= 0.0) continue;
+    const Anchor& a = anchors_[i];
+    if (a.active && friction_ > 0.0) {
+      const double cap = friction_ * a.normal_force_n;
+      const FrictionForce f = sample_friction(p, smp.xi, to_, object_to_finger(a.object_point, 1.0),
+                                              cap, slip_mm_, nullptr, nullptr);
+      r.force_on_finger_n += f.on_finger_n;
+      r.friction_force_n += f.on_finger_n.norm();
+      r.slipping += std::abs(f.force_n) >= kSlipShare * cap ? 1 : 0;
+      r.max_tangential_gap_mm = std::max(r.max_tangential_gap_mm, std::abs(f.gap_mm));
+    }
+    if (penetration <= 0.0) return;
     const Eigen::Vector2d u = w.normalized();
     const double normal = stiffness_ * penetration;
     r.force_on_finger_n += normal * u;
     r.normal_force_n += normal;
-    const Anchor& a = anchors_[i];
-    if (a.active && friction_ > 0.0) {
-      double force = 0.0;
-      const double cap = friction_ * normal;
-      sample_friction(p, to_, object_to_finger(a.object_point, 1.0), stiffness_, cap, &force,
-                      nullptr);
-      r.force_on_finger_n -= force * perp(u);
-      r.friction_force_n += std::abs(force);
-      r.slipping += std::abs(force) >= kSlipShare * cap ? 1 : 0;
-    }
     weighted_s += smp.s_mm * normal;
     weight += normal;
     r.span_begin_s_mm = r.active_segments == 0 ? smp.s_mm : std::min(r.span_begin_s_mm, smp.s_mm);
     r.span_end_s_mm = r.active_segments == 0 ? smp.s_mm : std::max(r.span_end_s_mm, smp.s_mm);
     r.max_penetration_mm = std::max(r.max_penetration_mm, penetration);
     ++r.active_segments;
-  }
+  });
   r.in_contact = r.active_segments > 0;
   r.force_n = r.force_on_finger_n.norm();
   r.position_s_mm = weight > 0.0 ? weighted_s / weight : 0.0;

@@ -85,13 +85,12 @@ void element_force_and_tangent(const ElementKinematics& k, model::Vector6d& f,
   f(2) += k.ma;
   f(5) += k.mb;
   if (tangent == nullptr) return;
-  model::Vector6d ba = -inv_l * z;
-  model::Vector6d bb = ba;
-  ba(2) += 1.0;
-  bb(5) += 1.0;
-  model::Matrix6d& kt = *tangent;
-  // Bᵀ D B with the local tangent D = ∂(N, M_a, M_b)/∂(u_l, θ̄_a, θ̄_b) of the
-  // shallow-arch beam …
+  // K_t = Bᵀ D B + N/l·zzᵀ + (M_a + M_b)/l²·(rzᵀ + zrᵀ), D = ∂(N, M_a, M_b)/∂(u_l, θ̄_a, θ̄_b)
+  // of the shallow-arch beam. With b_a = e3 − z/l, b_b = e6 − z/l it expands to
+  //   A rrᵀ + B(rzᵀ + zrᵀ) + C zzᵀ + d_na(r e3ᵀ + e3 rᵀ) + d_nb(r e6ᵀ + e6 rᵀ)
+  //   + P(z e3ᵀ + e3 zᵀ) + Q(z e6ᵀ + e6 zᵀ) + d_aa e3e3ᵀ + d_bb e6e6ᵀ + d_ab(e3e6ᵀ + e6e3ᵀ),
+  // and r, z are ±(c, s), ±(−s, c) on the two nodes' translations: the
+  // translational blocks are ±M with M a 2×2 in (c, s), (−s, c).
   const double ea = k.ea_l0;
   const double nl = k.n * k.l0;
   const double eal = ea * k.l0 * k.l0;  // EA·l0
@@ -101,14 +100,25 @@ void element_force_and_tangent(const ElementKinematics& k, model::Vector6d& f,
   const double d_aa = 4.0 * k.ei_l0 + nl * 4.0 / 30.0 + eal * k.ga * k.ga;
   const double d_bb = 4.0 * k.ei_l0 + nl * 4.0 / 30.0 + eal * k.gb * k.gb;
   const double d_ab = 2.0 * k.ei_l0 - nl / 30.0 + eal * k.ga * k.gb;
-  kt.noalias() = d_nu * r * r.transpose();
-  kt.noalias() += d_na * (r * ba.transpose() + ba * r.transpose());
-  kt.noalias() += d_nb * (r * bb.transpose() + bb * r.transpose());
-  kt.noalias() += d_aa * ba * ba.transpose() + d_bb * bb * bb.transpose();
-  kt.noalias() += d_ab * (ba * bb.transpose() + bb * ba.transpose());
-  // … plus the geometric terms from δr = z δβ and δ(−z/l) = (r zᵀ + z rᵀ) δq / l².
-  kt.noalias() += (k.n * inv_l) * z * z.transpose();
-  kt.noalias() += ((k.ma + k.mb) * inv_l * inv_l) * (r * z.transpose() + z * r.transpose());
+  const double coef_a = d_nu;
+  const double coef_b = (k.ma + k.mb) * inv_l * inv_l - (d_na + d_nb) * inv_l;
+  const double coef_c = k.n * inv_l + (d_aa + d_bb + 2.0 * d_ab) * inv_l * inv_l;
+  const double coef_p = -(d_aa + d_ab) * inv_l;
+  const double coef_q = -(d_bb + d_ab) * inv_l;
+  const double c = k.c, s = k.s;
+  const double m00 = coef_a * c * c - 2.0 * coef_b * c * s + coef_c * s * s;
+  const double m01 = (coef_a - coef_c) * c * s + coef_b * (c * c - s * s);
+  const double m11 = coef_a * s * s + 2.0 * coef_b * c * s + coef_c * c * c;
+  // Node b's translations against θ_a, θ_b: d_n·(c, s) + P or Q·(−s, c); node a's the negatives.
+  const double t3x = d_na * c - coef_p * s, t3y = d_na * s + coef_p * c;
+  const double t6x = d_nb * c - coef_q * s, t6y = d_nb * s + coef_q * c;
+  model::Matrix6d& kt = *tangent;
+  kt << m00, m01, -t3x, -m00, -m01, -t6x,  //
+      m01, m11, -t3y, -m01, -m11, -t6y,    //
+      -t3x, -t3y, d_aa, t3x, t3y, d_ab,    //
+      -m00, -m01, t3x, m00, m01, t6x,      //
+      -m01, -m11, t3y, m01, m11, t6y,      //
+      -t6x, -t6y, d_ab, t6x, t6y, d_bb;
 }
 
 std::string at_element(size_t i) {
@@ -170,18 +180,17 @@ CorotationalLocalState corotational_local_state(const model::MeshElement& e,
 // ---------------------------------------------------------------------------
 // Sparse LDLᵀ
 
-void SparseLdlt::analyze(const Eigen::SparseMatrix<double>& a) {
-  if (a.rows() != a.cols() || !a.isCompressed()) {
-    throw std::invalid_argument("SparseLdlt: the matrix must be square and compressed");
-  }
-  n_ = static_cast<int>(a.cols());
-  const size_t n = static_cast<size_t>(n_);
+namespace {
+
+// Elimination tree, column counts and row patterns of L for the upper
+// pattern (ap, ai) of an n×n matrix.
+SparseLdlt::Symbolic symbolic_factorization(int n_cols, const int* ap, const int* ai) {
+  SparseLdlt::Symbolic out;
+  const size_t n = static_cast<size_t>(n_cols);
   std::vector<int> parent(n, -1), flag(n, -1), count(n, 0), stack(n, 0);
-  const int* ap = a.outerIndexPtr();
-  const int* ai = a.innerIndexPtr();
-  // Elimination tree and column counts of L. Row k of L is the set of nodes
-  // reached in the tree from the entries of column k of the upper triangle.
-  for (int k = 0; k < n_; ++k) {
+  // Row k of L is the set of nodes reached in the tree from the entries of
+  // column k of the upper triangle.
+  for (int k = 0; k < n_cols; ++k) {
     flag[static_cast<size_t>(k)] = k;
     for (int p = ap[k]; p < ap[k + 1]; ++p) {
       for (int i = ai[p]; i < k && flag[static_cast<size_t>(i)] != k;
@@ -192,23 +201,20 @@ void SparseLdlt::analyze(const Eigen::SparseMatrix<double>& a) {
       }
     }
   }
-  lp_.assign(n + 1, 0);
-  for (size_t k = 0; k < n; ++k) lp_[k + 1] = lp_[k] + count[k];
-  const size_t nnz = static_cast<size_t>(lp_[n]);
-  li_.assign(nnz, 0);
-  lx_.assign(nnz, 0.0);
-  d_.assign(n, 0.0);
-  y_.assign(n, 0.0);
+  out.lp.assign(n + 1, 0);
+  for (size_t k = 0; k < n; ++k) out.lp[k + 1] = out.lp[k] + count[k];
+  const size_t nnz = static_cast<size_t>(out.lp[n]);
+  out.li.assign(nnz, 0);
   // Every row pattern in topological order, and where each L(k, i) is stored:
   // the numeric phase then walks fixed index lists only.
-  row_start_.assign(n + 1, 0);
-  row_column_.assign(nnz, 0);
-  row_position_.assign(nnz, 0);
+  out.row_start.assign(n + 1, 0);
+  out.row_column.assign(nnz, 0);
+  out.row_position.assign(nnz, 0);
   std::fill(flag.begin(), flag.end(), -1);
   std::vector<int> filled(n, 0);
   size_t t = 0;
-  for (int k = 0; k < n_; ++k) {
-    int top = n_;
+  for (int k = 0; k < n_cols; ++k) {
+    int top = n_cols;
     flag[static_cast<size_t>(k)] = k;
     for (int p = ap[k]; p < ap[k + 1]; ++p) {
       int len = 0;
@@ -223,17 +229,110 @@ void SparseLdlt::analyze(const Eigen::SparseMatrix<double>& a) {
         stack[static_cast<size_t>(--top)] = i;
       }
     }
-    for (; top < n_; ++top) {
+    for (; top < n_cols; ++top) {
       const int i = stack[static_cast<size_t>(top)];
-      const int position = lp_[static_cast<size_t>(i)] + filled[static_cast<size_t>(i)]++;
-      li_[static_cast<size_t>(position)] = k;
-      row_column_[t] = i;
-      row_position_[t] = position;
+      const int position = out.lp[static_cast<size_t>(i)] + filled[static_cast<size_t>(i)]++;
+      out.li[static_cast<size_t>(position)] = k;
+      out.row_column[t] = i;
+      out.row_position[t] = position;
       ++t;
     }
-    row_start_[static_cast<size_t>(k) + 1] = static_cast<int>(t);
+    out.row_start[static_cast<size_t>(k) + 1] = static_cast<int>(t);
   }
+  return out;
+}
+
+using Block = Eigen::Map<Eigen::Matrix3d>;
+using ConstBlock = Eigen::Map<const Eigen::Matrix3d>;
+
+}  // namespace
+
+void SparseLdlt::analyze(const Eigen::SparseMatrix<double>& a) {
+  if (a.rows() != a.cols() || !a.isCompressed()) {
+    throw std::invalid_argument("SparseLdlt: the matrix must be square and compressed");
+  }
+  n_ = static_cast<int>(a.cols());
   factorized_ = false;
+  const int* ap = a.outerIndexPtr();
+  const int* ai = a.innerIndexPtr();
+  // Whole 3×3 blocks? Then the block pattern, and where each block's entries are.
+  blocked_ = n_ > 0 && n_ % 3 == 0;
+  const int nb = n_ / 3;
+  std::vector<int> bap(1, 0), bai;
+  for (int kb = 0; blocked_ && kb < nb; ++kb) {
+    // Block rows of block column kb from its first scalar column; the other
+    // two must list the same blocks, complete.
+    const int k0 = 3 * kb;
+    for (int c = 0; c < 3 && blocked_; ++c) {
+      const int k = k0 + c;
+      std::vector<int> rows;
+      for (int p = ap[k]; p < ap[k + 1]; ++p) {
+        if (ai[p] <= k) rows.push_back(ai[p]);
+      }
+      // Expected: for each block row I < kb, 3I..3I+2; for I = kb, 3kb..k.
+      size_t r = 0;
+      std::vector<int> blocks;
+      while (r < rows.size()) {
+        const int ib = rows[r] / 3;
+        const int last = ib < kb ? 3 * ib + 2 : k;
+        for (int i = 3 * ib; i <= last; ++i, ++r) {
+          if (r >= rows.size() || rows[r] != i) {
+            blocked_ = false;
+            break;
+          }
+        }
+        if (!blocked_) break;
+        blocks.push_back(ib);
+      }
+      if (!blocked_) break;
+      if (blocks.empty() || blocks.back() != kb) blocked_ = false;
+      if (c == 0) {
+        bai.insert(bai.end(), blocks.begin(), blocks.end());
+      } else if (!std::equal(blocks.begin(), blocks.end(), bai.begin() + bap.back())) {
+        blocked_ = false;
+      }
+    }
+    bap.push_back(static_cast<int>(bai.size()));
+  }
+  if (blocked_) {
+    sym_ = symbolic_factorization(nb, bap.data(), bai.data());
+    a_start_ = bap;
+    a_row_ = bai;
+    a_pos_.assign(9 * bai.size(), -1);
+    const auto position = [&](int row, int col) {
+      const int* b = ai + ap[col];
+      const int* e = ai + ap[col + 1];
+      const int* it = std::lower_bound(b, e, row);
+      if (it == e || *it != row) throw std::logic_error("SparseLdlt: block pattern");
+      return static_cast<int>(it - ai);
+    };
+    for (int kb = 0; kb < nb; ++kb) {
+      for (int t = bap[static_cast<size_t>(kb)]; t < bap[static_cast<size_t>(kb) + 1]; ++t) {
+        const int ib = bai[static_cast<size_t>(t)];
+        for (int c = 0; c < 3; ++c) {
+          for (int r = 0; r < 3; ++r) {
+            const int row = 3 * ib + r, col = 3 * kb + c;
+            a_pos_[static_cast<size_t>(9 * t + 3 * c + r)] =
+                row <= col ? position(row, col) : position(col, row);
+          }
+        }
+      }
+    }
+    lx_.assign(9 * sym_.li.size(), 0.0);
+    d_.assign(9 * static_cast<size_t>(nb), 0.0);
+    y_.assign(9 * static_cast<size_t>(nb), 0.0);
+    return;
+  }
+  sym_ = symbolic_factorization(n_, ap, ai);
+  lx_.assign(sym_.li.size(), 0.0);
+  d_.assign(static_cast<size_t>(n_), 0.0);
+  y_.assign(static_cast<size_t>(n_), 0.0);
+}
+
+Eigen::Index SparseLdlt::factor_nonzeros() const {
+  // A block column's unit-lower 3×3 pivot factor has 3 entries below its diagonal.
+  return blocked_ ? static_cast<Eigen::Index>(9 * sym_.li.size() + n_)
+                  : static_cast<Eigen::Index>(sym_.li.size());
 }
 
 bool SparseLdlt::factorize(const Eigen::SparseMatrix<double>& a) {
@@ -243,14 +342,15 @@ bool SparseLdlt::factorize(const Eigen::SparseMatrix<double>& a) {
   if (a.cols() != n_ || a.rows() != n_) {
     throw std::logic_error("SparseLdlt::factorize: the matrix is not the analysed size");
   }
+  if (blocked_) return factorize_blocked(a);
   const int* ap = a.outerIndexPtr();
   const int* ai = a.innerIndexPtr();
   const double* ax = a.valuePtr();
-  const int* lp = lp_.data();
-  const int* li = li_.data();
-  const int* row_start = row_start_.data();
-  const int* row_column = row_column_.data();
-  const int* row_position = row_position_.data();
+  const int* lp = sym_.lp.data();
+  const int* li = sym_.li.data();
+  const int* row_start = sym_.row_start.data();
+  const int* row_column = sym_.row_column.data();
+  const int* row_position = sym_.row_position.data();
   double* lx = lx_.data();
   double* y = y_.data();
   double* d = d_.data();
@@ -283,22 +383,107 @@ bool SparseLdlt::factorize(const Eigen::SparseMatrix<double>& a) {
   return true;
 }
 
+// Block column K: Y = A(0:K, K) (3×3 blocks), the block triangular solve
+// L(0:K, 0:K) Y = A(0:K, K) over row K's pattern gives Y_I = D_I L(K, I)ᵀ,
+// so L(K, I) = Y_Iᵀ D_I⁻¹ and D_K = A_KK − Σ L(K, I) Y_I; D_K then by its
+// own LDLᵀ (its pivots are those of the scalar LDLᵀ), kept as D_K⁻¹.
+bool SparseLdlt::factorize_blocked(const Eigen::SparseMatrix<double>& a) {
+  const double* ax = a.valuePtr();
+  const int* lp = sym_.lp.data();
+  const int* li = sym_.li.data();
+  const int* row_start = sym_.row_start.data();
+  const int* row_column = sym_.row_column.data();
+  const int* row_position = sym_.row_position.data();
+  double* lx = lx_.data();
+  double* y = y_.data();
+  double* dinv = d_.data();
+  const int nb = n_ / 3;
+  for (int k = 0; k < nb; ++k) {
+    for (int t = a_start_[static_cast<size_t>(k)]; t < a_start_[static_cast<size_t>(k) + 1]; ++t) {
+      double* yb = y + 9 * a_row_[static_cast<size_t>(t)];
+      const int* pos = &a_pos_[static_cast<size_t>(9 * t)];
+      for (int e = 0; e < 9; ++e) yb[e] += ax[pos[e]];
+    }
+    Block ykk(y + 9 * k);
+    Eigen::Matrix3d dk = ykk;
+    const Eigen::Vector3d akk = dk.diagonal();
+    ykk.setZero();
+    for (int t = row_start[k]; t < row_start[k + 1]; ++t) {
+      const int i = row_column[t];
+      const int position = row_position[t];
+      Block yb(y + 9 * i);
+      const Eigen::Matrix3d yi = yb;
+      yb.setZero();
+      for (int p = lp[i]; p < position; ++p) {
+        Block(y + 9 * li[p]).noalias() -= ConstBlock(lx + 9 * p) * yi;
+      }
+      const Eigen::Matrix3d lki = yi.transpose() * ConstBlock(dinv + 9 * i);
+      dk.noalias() -= lki * yi;
+      Block(lx + 9 * position) = lki;
+    }
+    // D_K = L₃ diag(d) L₃ᵀ from its lower triangle.
+    const double d0 = dk(0, 0);
+    const double l10 = dk(1, 0) / d0, l20 = dk(2, 0) / d0;
+    const double d1 = dk(1, 1) - l10 * l10 * d0;
+    const double l21 = (dk(2, 1) - l20 * l10 * d0) / d1;
+    const double d2 = dk(2, 2) - l20 * l20 * d0 - l21 * l21 * d1;
+    const double pivots[3] = {d0, d1, d2};
+    for (int j = 0; j < 3; ++j) {
+      if (!std::isfinite(pivots[j]) || std::abs(pivots[j]) <= 1e-13 * std::abs(akk(j))) {
+        failed_column_ = 3 * k + j;
+        // Clean the scratch of the blocks gathered but not yet eliminated.
+        std::fill(y_.begin(), y_.end(), 0.0);
+        return false;
+      }
+      if (pivots[j] < 0.0) ++negative_pivots_;
+    }
+    // D_K⁻¹ = L₃⁻ᵀ diag(1/d) L₃⁻¹.
+    Eigen::Matrix3d linv;
+    linv << 1.0, 0.0, 0.0, -l10, 1.0, 0.0, l10 * l21 - l20, -l21, 1.0;
+    const Eigen::Vector3d inv_d(1.0 / d0, 1.0 / d1, 1.0 / d2);
+    Block(dinv + 9 * k).noalias() = linv.transpose() * inv_d.asDiagonal() * linv;
+  }
+  factorized_ = true;
+  return true;
+}
+
 void SparseLdlt::solve_in_place(Eigen::Ref<Eigen::VectorXd> b) const {
   if (!factorized_ || b.size() != n_) {
     throw std::logic_error("SparseLdlt::solve_in_place: no valid factorisation of this size");
   }
-  const int* lp = lp_.data();
-  const int* li = li_.data();
+  const int* lp = sym_.lp.data();
+  const int* li = sym_.li.data();
   const double* lx = lx_.data();
-  for (int j = 0; j < n_; ++j) {  // L y = b
-    const double bj = b(j);
-    for (int p = lp[j]; p < lp[j + 1]; ++p) b(li[p]) -= lx[p] * bj;
+  double* x = b.data();
+  if (blocked_) {
+    const int nb = n_ / 3;
+    using Vec = Eigen::Map<Eigen::Vector3d>;
+    for (int j = 0; j < nb; ++j) {  // L y = b
+      const Eigen::Vector3d bj = Vec(x + 3 * j);
+      for (int p = lp[j]; p < lp[j + 1]; ++p) Vec(x + 3 * li[p]).noalias() -= ConstBlock(lx + 9 * p) * bj;
+    }
+    for (int j = 0; j < nb; ++j) {
+      const Eigen::Vector3d bj = Vec(x + 3 * j);
+      Vec(x + 3 * j).noalias() = ConstBlock(d_.data() + 9 * j) * bj;
+    }
+    for (int j = nb - 1; j >= 0; --j) {  // Lᵀ x = y
+      Eigen::Vector3d bj = Vec(x + 3 * j);
+      for (int p = lp[j]; p < lp[j + 1]; ++p) {
+        bj.noalias() -= ConstBlock(lx + 9 * p).transpose() * Vec(x + 3 * li[p]);
+      }
+      Vec(x + 3 * j) = bj;
+    }
+    return;
   }
-  for (int j = 0; j < n_; ++j) b(j) /= d_[static_cast<size_t>(j)];
+  for (int j = 0; j < n_; ++j) {  // L y = b
+    const double bj = x[j];
+    for (int p = lp[j]; p < lp[j + 1]; ++p) x[li[p]] -= lx[p] * bj;
+  }
+  for (int j = 0; j < n_; ++j) x[j] /= d_[static_cast<size_t>(j)];
   for (int j = n_ - 1; j >= 0; --j) {  // Lᵀ x = y
-    double bj = b(j);
-    for (int p = lp[j]; p < lp[j + 1]; ++p) bj -= lx[p] * b(li[p]);
-    b(j) = bj;
+    double bj = x[j];
+    for (int p = lp[j]; p < lp[j + 1]; ++p) bj -= lx[p] * x[li[p]];
+    x[j] = bj;
   }
 }
 
@@ -401,32 +586,41 @@ NonlinearFrameModel build_nonlinear_frame_model(
     m.coupling_start[static_cast<size_t>(n) + 1] = static_cast<int>(m.coupling_node.size());
   }
 
-  // Fill-reducing order of the free DOFs (AMD on the full pattern).
+  // Fill-reducing order of the free nodes (AMD on the node graph). A node's
+  // three DOFs stay together, so the factorisation works on 3×3 blocks. The
+  // clamps take whole nodes, so free DOF f (global order) is component f % 3
+  // of free node f / 3.
   const int nf = m.free_dof_count;
+  const int free_nodes = nf / 3;
+  std::vector<int> free_node_of(static_cast<size_t>(m.node_count), -1);
+  for (int n = 0; n < m.node_count; ++n) {
+    const int f = m.free_index[static_cast<size_t>(3 * n)];
+    if (f >= 0) free_node_of[static_cast<size_t>(n)] = f / 3;
+  }
   std::vector<Eigen::Triplet<double, int>> entries;
   for (int i = 0; i < m.node_count; ++i) {
     for (int c = m.coupling_start[static_cast<size_t>(i)];
          c < m.coupling_start[static_cast<size_t>(i) + 1]; ++c) {
       const int j = m.coupling_node[static_cast<size_t>(c)];
-      for (int a = 0; a < 3; ++a) {
-        for (int b = 0; b < 3; ++b) {
-          const int fi = m.free_index[static_cast<size_t>(3 * i + a)];
-          const int fj = m.free_index[static_cast<size_t>(3 * j + b)];
-          if (fi >= 0 && fj >= 0) entries.emplace_back(fi, fj, 1.0);
-        }
-      }
+      const int fi = free_node_of[static_cast<size_t>(i)];
+      const int fj = free_node_of[static_cast<size_t>(j)];
+      if (fi >= 0 && fj >= 0) entries.emplace_back(fi, fj, 1.0);
     }
   }
-  Eigen::SparseMatrix<double, Eigen::ColMajor, int> full(nf, nf);
+  Eigen::SparseMatrix<double, Eigen::ColMajor, int> full(free_nodes, free_nodes);
   full.setFromTriplets(entries.begin(), entries.end());
   Eigen::PermutationMatrix<Eigen::Dynamic, Eigen::Dynamic, int> order;
   Eigen::AMDOrdering<int> amd;
-  amd(full, order);  // order.indices()(k): the (global-order) free DOF eliminated k-th
-  std::vector<int> renumber(static_cast<size_t>(nf), -1);
-  if (order.size() == nf) {
-    for (int k = 0; k < nf; ++k) renumber[static_cast<size_t>(order.indices()(k))] = k;
+  amd(full, order);  // order.indices()(k): the (global-order) free node eliminated k-th
+  std::vector<int> node_rank(static_cast<size_t>(free_nodes), -1);
+  if (order.size() == free_nodes) {
+    for (int k = 0; k < free_nodes; ++k) node_rank[static_cast<size_t>(order.indices()(k))] = k;
   } else {
-    for (int k = 0; k < nf; ++k) renumber[static_cast<size_t>(k)] = k;
+    for (int k = 0; k < free_nodes; ++k) node_rank[static_cast<size_t>(k)] = k;
+  }
+  std::vector<int> renumber(static_cast<size_t>(nf), -1);
+  for (int f = 0; f < nf; ++f) {
+    renumber[static_cast<size_t>(f)] = 3 * node_rank[static_cast<size_t>(f / 3)] + f % 3;
   }
   m.free_dofs.assign(static_cast<size_t>(nf), -1);
   for (int g = 0; g < m.dof_count; ++g) {
@@ -489,6 +683,28 @@ NonlinearFrameModel build_nonlinear_frame_model(
     m.element_blocks.push_back({m.coupling(e.node_a, e.node_a), m.coupling(e.node_a, e.node_b),
                                 m.coupling(e.node_b, e.node_a), m.coupling(e.node_b, e.node_b)});
   }
+  // Per element, the entries of its 6×6 tangent that land in the stored
+  // triangle (free DOFs, row ≤ column in the elimination order): a symmetric
+  // element matrix has each off-diagonal pair once there.
+  m.element_scatter_start.assign(1, 0);
+  for (size_t i = 0; i < m.elements.size(); ++i) {
+    const std::array<int, 4>& blocks = m.element_blocks[i];
+    for (int bi = 0; bi < 2; ++bi) {
+      for (int bj = 0; bj < 2; ++bj) {
+        const int* index = &m.block_value_index[static_cast<size_t>(
+            9 * blocks[static_cast<size_t>(2 * bi + bj)])];
+        for (int r = 0; r < 3; ++r) {
+          for (int c = 0; c < 3; ++c) {
+            const int v = index[3 * r + c];
+            if (v < 0) continue;
+            m.element_scatter_local.push_back(6 * (3 * bj + c) + (3 * bi + r));
+            m.element_scatter_value.push_back(v);
+          }
+        }
+      }
+    }
+    m.element_scatter_start.push_back(static_cast<int>(m.element_scatter_value.size()));
+  }
 
   // The unloaded structure must be stable: K(0) positive definite on the free DOFs.
   NonlinearFrameData data(m);
@@ -530,17 +746,21 @@ void reset(NonlinearFrameData& data) {
   data.q.setZero();
 }
 
-void assemble_internal(const NonlinearFrameModel& model, NonlinearFrameData& data) {
+void assemble_internal(const NonlinearFrameModel& model, NonlinearFrameData& data,
+                       bool with_tangent) {
   if (data.q.size() != model.dof_count ||
       data.tangent.nonZeros() != model.tangent_pattern.nonZeros()) {
     throw std::logic_error("assemble_internal: the data was not made for this model");
   }
   data.internal_force.setZero();
   double* values = data.tangent.valuePtr();
-  std::fill(values, values + data.tangent.nonZeros(), 0.0);
+  if (with_tangent) std::fill(values, values + data.tangent.nonZeros(), 0.0);
   double max_rotation = 0.0;
   model::Vector6d qe, fe;
   model::Matrix6d ke;
+  const int* scatter_start = model.element_scatter_start.data();
+  const int* scatter_local = model.element_scatter_local.data();
+  const int* scatter_value = model.element_scatter_value.data();
   for (size_t i = 0; i < model.elements.size(); ++i) {
     const model::MeshElement& e = model.elements[i];
     const int a3 = 3 * e.node_a;
@@ -548,21 +768,14 @@ void assemble_internal(const NonlinearFrameModel& model, NonlinearFrameData& dat
     qe << data.q.segment<3>(a3), data.q.segment<3>(b3);
     const ElementKinematics k = element_kinematics(model.element_reference[i], qe);
     max_rotation = std::max({max_rotation, std::abs(k.theta_a), std::abs(k.theta_b)});
-    element_force_and_tangent(k, fe, &ke);
+    element_force_and_tangent(k, fe, with_tangent ? &ke : nullptr);
     data.internal_force.segment<3>(a3) += fe.head<3>();
     data.internal_force.segment<3>(b3) += fe.tail<3>();
-    const std::array<int, 4>& blocks = model.element_blocks[i];
-    for (int bi = 0; bi < 2; ++bi) {
-      for (int bj = 0; bj < 2; ++bj) {
-        const int* index = &model.block_value_index[static_cast<size_t>(
-            9 * blocks[static_cast<size_t>(2 * bi + bj)])];
-        for (int r = 0; r < 3; ++r) {
-          for (int c = 0; c < 3; ++c) {
-            const int v = index[3 * r + c];
-            if (v >= 0) values[v] += ke(3 * bi + r, 3 * bj + c);
-          }
-        }
-      }
+    if (!with_tangent) continue;
+    // The element's entries in the stored (upper, free) triangle, listed once.
+    const double* kv = ke.data();  // column-major: entry (r, c) at 6c + r
+    for (int t = scatter_start[i]; t < scatter_start[i + 1]; ++t) {
+      values[scatter_value[t]] += kv[scatter_local[t]];
     }
   }
   data.max_local_rotation_rad = max_rotation;
@@ -570,6 +783,8 @@ void assemble_internal(const NonlinearFrameModel& model, NonlinearFrameData& dat
 
 // ---------------------------------------------------------------------------
 // Tangent accumulator
+
+TangentAccumulator::TangentAccumulator(const NonlinearFrameModel& model) : model_(&model) {}
 
 TangentAccumulator::TangentAccumulator(const NonlinearFrameModel& model,
                                        Eigen::SparseMatrix<double>& tangent)
@@ -580,6 +795,7 @@ TangentAccumulator::TangentAccumulator(const NonlinearFrameModel& model,
 }
 
 void TangentAccumulator::add_block(int node_i, int node_j, const Eigen::Matrix3d& block) {
+  if (values_ == nullptr) return;  // a residual-only evaluation
   const int c = model_->coupling(node_i, node_j);
   if (c < 0) {
     throw std::logic_error("TangentAccumulator: nodes " + std::to_string(node_i) + " and " +
@@ -597,6 +813,7 @@ void TangentAccumulator::add_block(int node_i, int node_j, const Eigen::Matrix3d
 }
 
 void TangentAccumulator::add_pair(int node_i, int node_j, const model::Matrix6d& k) {
+  if (values_ == nullptr) return;
   add_block(node_i, node_i, k.block<3, 3>(0, 0));
   add_block(node_i, node_j, k.block<3, 3>(0, 3));
   add_block(node_j, node_i, k.block<3, 3>(3, 0));

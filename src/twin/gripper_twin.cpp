@@ -65,14 +65,20 @@ struct GripperTwin::Finger {
   ReferenceForceSensor reference;
   Eigen::VectorXd zero_load;
   double rest_rope_mm = 0.0;
-  // The last two equilibria in contact, for a linear predictor of the next.
+  // The last two equilibria in contact, for a linear predictor of the next,
+  // and the finger's turn between them.
   Eigen::VectorXd q_last;
   Eigen::VectorXd q_scratch;
+  double last_step_rad = 0.0;
   bool last_in_contact = false;
+  bool stick_changed = false;  // the last commit() changed the friction state
   Eigen::Vector2d previous_centre = Eigen::Vector2d::Zero();
   double previous_angle = 0.0;
   bool has_previous = false;
   bool at_rest = true;
+  // At rest the finger does not move, so its clearance shrinks by at most
+  // the object's travel: a lower bound, made exact when it reaches zero.
+  double clearance_bound_mm = -1.0;
 };
 
 GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& grasp)
@@ -112,6 +118,8 @@ GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& gr
   // 1e-5 mm against a rope resolution of ~0.01 mm per ADC count.
   solver_options_.force_tolerance_n = 1e-5;
   solver_options_.displacement_tolerance_mm = 1e-4;
+  // The grasp never asks for the tangent's inertia at each tick's solution.
+  solver_options_.check_stability = false;
   placement_ =
       place_object(g, config.finger, finger_linkage(config.linkage, config.linkage.pivot_radius_mm),
                    grasp.diameter_mm, contact_s_mm_);
@@ -168,13 +176,28 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
     if (!f.has_previous) f.previous_angle = out.angle_rad;
     f.contact.set_circle(f.previous_centre, centre, radius, f.previous_angle, out.angle_rad);
     out.newton_iterations = 0;
-    if (!(f.at_rest && f.contact.clearance_mm(f.data.q) > 0.0)) {
-      // Start Newton from the linear extrapolation of the last two contact
-      // equilibria (the object moves smoothly, so this is close); if that
-      // start fails, start again from the last equilibrium itself.
+    const double step_rad = out.angle_rad - f.previous_angle;  // this tick's turn
+    // The object's pose in the finger frame is a function of the finger's
+    // angle: if that did not change and neither did the stick state, the last
+    // equilibrium is this tick's too (a solve would start there, pass the
+    // convergence test at once and return it unchanged).
+    const bool unchanged = f.has_previous && !f.at_rest && step_rad == 0.0 &&
+                           centre == f.previous_centre && !f.stick_changed;
+    bool clear = false;  // at rest and off the object
+    if (f.at_rest) {
+      f.clearance_bound_mm -= (centre - f.previous_centre).norm();
+      if (f.clearance_bound_mm <= 0.0) f.clearance_bound_mm = f.contact.clearance_mm(f.data.q);
+      clear = f.clearance_bound_mm > 0.0;
+    }
+    if (!unchanged && !clear) {
+      // Start Newton from the last contact equilibrium carried on along the
+      // last two, in proportion to this tick's turn of the finger (so the
+      // start neither overshoots when the closing decelerates nor moves at
+      // all when it stops); if that start fails, start again from the last
+      // equilibrium itself.
       f.q_scratch = f.data.q;
-      const bool extrapolate = f.last_in_contact && !f.at_rest;
-      if (extrapolate) f.data.q = 2.0 * f.q_scratch - f.q_last;
+      const bool extrapolate = f.last_in_contact && !f.at_rest && f.last_step_rad != 0.0;
+      if (extrapolate) f.data.q += (step_rad / f.last_step_rad) * (f.q_scratch - f.q_last);
       NewtonReport r = solve_static(f.frame, f.data, f.zero_load, 1, solver_options_,
                                     {&f.rope_term, &f.contact});
       if (!r.converged && extrapolate) {
@@ -185,6 +208,7 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
         r.iterations += spent;
       }
       f.q_last = f.q_scratch;
+      f.last_step_rad = step_rad;
       if (!r.converged) {
         throw std::runtime_error("twin: finger " + std::to_string(i + 1) +
                                  " at t = " + fmt(time_s) + " s, travel " + fmt(travel) +
@@ -192,13 +216,16 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
       }
       out.newton_iterations = r.iterations;
     }
-    f.contact.commit(f.data.q);
+    // The forces of the equilibrium just found, then the stick anchors and
+    // friction cones for the next tick (a Tresca step per tick, docs/twin.md).
+    const ContactResult contact = f.contact.evaluate(f.data.q);
+    f.stick_changed = f.contact.commit(f.data.q).changed;
     f.previous_centre = centre;
     f.previous_angle = out.angle_rad;
     f.has_previous = true;
-    const ContactResult contact = f.contact.evaluate(f.data.q);
     f.last_in_contact = contact.in_contact && !f.at_rest;
     f.at_rest = !contact.in_contact;
+    if (!f.at_rest) f.clearance_bound_mm = -1.0;
     out.in_contact = contact.in_contact;
     out.true_force_n = contact.force_n;
     out.true_position_s_mm = contact.in_contact ? contact.position_s_mm : 0.0;

@@ -16,13 +16,16 @@ struct Evaluation {
   double max_local_rotation = 0.0;
 };
 
+// r (and, with_tangent, ∂r/∂q) at data.q. A line-search trial needs only the
+// residual: its tangent is assembled if the iteration goes on from it.
 Evaluation evaluate(const NonlinearFrameModel& model, NonlinearFrameData& data,
                     const Eigen::Ref<const Eigen::VectorXd>& load, double lambda,
-                    const std::vector<ForceTerm*>& terms) {
-  assemble_internal(model, data);
+                    const std::vector<ForceTerm*>& terms, bool with_tangent = true) {
+  assemble_internal(model, data, with_tangent);
   data.term_residual.setZero();
   if (!terms.empty()) {
-    TangentAccumulator k(model, data.tangent);
+    TangentAccumulator k = with_tangent ? TangentAccumulator(model, data.tangent)
+                                        : TangentAccumulator(model);
     for (ForceTerm* term : terms) term->add(model, data.q, lambda, data.term_residual, k);
   }
   data.residual = data.internal_force - lambda * load + data.term_residual;
@@ -53,6 +56,7 @@ struct IncrementResult {
   double last_correction = 0.0;  // ‖α δq‖∞ of the last applied correction
   double error_estimate = 0.0;   // ‖K⁻¹ r‖∞ at the last state, when its force test passed
   int singular_dof = -1;         // global DOF of a zero pivot
+  bool tangent_current = true;   // data.tangent is at the returned state
 };
 
 double free_inf_norm(const NonlinearFrameModel& model, const Eigen::VectorXd& v) {
@@ -83,6 +87,7 @@ IncrementResult newton_increment(const NonlinearFrameModel& model, NonlinearFram
                                  const std::vector<ForceTerm*>& terms) {
   IncrementResult out;
   Evaluation ev = evaluate(model, data, load, lambda, terms);
+  bool tangent_current = true;   // data.tangent is at data.q
   bool factorised = false;       // data.factor holds a tangent of this increment
   double error_estimate = -1.0;  // ‖K⁻¹ r‖∞ at the current state if known, else < 0
   for (int it = 0;; ++it) {
@@ -106,6 +111,7 @@ IncrementResult newton_increment(const NonlinearFrameModel& model, NonlinearFram
       if (out.error_estimate <= options.displacement_tolerance_mm) {
         out.failure = ev.max_local_rotation > options.max_local_rotation_rad ? Failure::kRotation
                                                                              : Failure::kNone;
+        out.tangent_current = tangent_current;
         return out;
       }
     }
@@ -114,6 +120,12 @@ IncrementResult newton_increment(const NonlinearFrameModel& model, NonlinearFram
       return out;
     }
     ++out.iterations;
+    // The state came from a residual-only trial: its tangent now (the
+    // residual is recomputed, bit for bit the same).
+    if (!tangent_current) {
+      evaluate(model, data, load, lambda, terms);
+      tangent_current = true;
+    }
     if (!compute_newton_correction(model, data)) {
       const int f = data.factor.failed_column();
       out.singular_dof = f >= 0 ? model.free_dofs[static_cast<size_t>(f)] : -1;
@@ -133,7 +145,10 @@ IncrementResult newton_increment(const NonlinearFrameModel& model, NonlinearFram
     double alpha = 1.0;
     for (int h = 0;; ++h) {
       data.q = data.q_iterate + alpha * data.correction;
-      const Evaluation trial = evaluate(model, data, load, lambda, terms);
+      // A trial needs only the residual; its tangent follows if the
+      // iteration goes on from it.
+      const Evaluation trial = evaluate(model, data, load, lambda, terms, false);
+      tangent_current = false;
       const bool admissible =
           trial.finite && trial.max_local_rotation <= options.max_local_rotation_rad;
       // Once the residual is converged the step only polishes the displacement:
@@ -302,10 +317,14 @@ NewtonReport solve_static(const NonlinearFrameModel& model, NonlinearFrameData& 
     successes = 0;
     increment *= 0.5;
   }
-  // data.residual and data.tangent are at the converged state (the last
-  // evaluation); its stability from the inertia of the tangent.
+  // data.residual is at the converged state; its stability from the inertia
+  // of the tangent there.
   report.converged = true;
-  report.negative_pivots = data.factor.factorize(data.tangent) ? data.factor.negative_pivots() : -1;
+  if (options.check_stability) {
+    if (!last.tangent_current) evaluate(model, data, external_load, lambda, extra_terms);
+    report.negative_pivots =
+        data.factor.factorize(data.tangent) ? data.factor.negative_pivots() : -1;
+  }
   report.reason = "converged";
   return report;
 }

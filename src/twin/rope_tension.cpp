@@ -37,52 +37,62 @@ void RopeTension::add(const NonlinearFrameModel&, const Eigen::VectorXd& q, doub
   if (tension == 0.0) return;
   const auto& w = rope_->waypoints;
   const size_t count = w.size();
-  // Per waypoint: position, Jacobian and the turned offset (for ∂²p/∂θ²).
-  auto jacobian = [&](size_t i, Eigen::Vector2d* turned) {
+  // A waypoint: position, Jacobian ∂p/∂(ux, uy, θ) and the turned offset R(θ)·o
+  // (for ∂²p/∂θ²); each is computed once and serves both its segments.
+  struct Point {
+    Eigen::Vector2d p = Eigen::Vector2d::Zero();
+    Eigen::Vector2d turned = Eigen::Vector2d::Zero();
     Jacobian j = Jacobian::Zero();
-    *turned = Eigen::Vector2d::Zero();
-    if (w[i].mesh_node < 0) return j;
-    *turned = rotated(w[i].offset_mm, q(dof_index(w[i].mesh_node, 2)));
-    j(0, 0) = 1.0;
-    j(1, 1) = 1.0;
-    j(0, 2) = -turned->y();
-    j(1, 2) = turned->x();
-    return j;
   };
+  auto point = [&](size_t i) {
+    Point out;
+    const int n = w[i].mesh_node;
+    if (n < 0) {
+      out.p = w[i].offset_mm;
+      return out;
+    }
+    out.turned = rotated(w[i].offset_mm, q(dof_index(n, 2)));
+    const Eigen::Vector2d u(q(dof_index(n, 0)), q(dof_index(n, 1)));
+    out.p = mesh_->nodes_mm[static_cast<size_t>(n)] + u + out.turned;
+    out.j(0, 0) = 1.0;
+    out.j(1, 1) = 1.0;
+    out.j(0, 2) = -out.turned.y();
+    out.j(1, 2) = out.turned.x();
+    return out;
+  };
+  const bool tangent = k.active();
+  Point a = point(0);
   for (size_t s = 0; s + 1 < count; ++s) {
-    const Eigen::Vector2d pa = model::rope_waypoint_position(*rope_, *mesh_, s, q);
-    const Eigen::Vector2d pb = model::rope_waypoint_position(*rope_, *mesh_, s + 1, q);
-    const Eigen::Vector2d d = pb - pa;
+    const Point b = point(s + 1);
+    const Eigen::Vector2d d = b.p - a.p;
     const double len = d.norm();
     const Eigen::Vector2d t = d / len;
-    // ∂|d|/∂d = t, ∂²|d|/∂d² = (I − t tᵀ)/|d|.
-    const Eigen::Matrix2d h = tension * (Eigen::Matrix2d::Identity() - t * t.transpose()) / len;
-    Eigen::Vector2d turned_a, turned_b;
-    const Jacobian ja = jacobian(s, &turned_a);
-    const Jacobian jb = jacobian(s + 1, &turned_b);
     const int na = w[s].mesh_node;
     const int nb = w[s + 1].mesh_node;
-    // Residual += T ∂L/∂q; tangent += T ∂²L/∂q², including the rotation of
-    // each offset: ∂²p/∂θ² = −R(θ)·o.
-    if (na >= 0) {
-      const Eigen::Vector2d g = -tension * t;
-      residual.segment<3>(dof_index(na, 0)) += ja.transpose() * g;
-      Eigen::Matrix3d kaa = ja.transpose() * h * ja;
-      kaa(2, 2) += g.dot(-turned_a);
-      k.add_block(na, na, kaa);
+    // Residual += T ∂L/∂q; tangent += T ∂²L/∂q², with ∂|d|/∂d = t,
+    // ∂²|d|/∂d² = (I − t tᵀ)/|d| and the rotation of each offset,
+    // ∂²p/∂θ² = −R(θ)·o.
+    if (na >= 0) residual.segment<3>(dof_index(na, 0)) += a.j.transpose() * (-tension * t);
+    if (nb >= 0) residual.segment<3>(dof_index(nb, 0)) += b.j.transpose() * (tension * t);
+    if (tangent) {
+      const Eigen::Matrix2d h = tension * (Eigen::Matrix2d::Identity() - t * t.transpose()) / len;
+      if (na >= 0) {
+        Eigen::Matrix3d kaa = a.j.transpose() * h * a.j;
+        kaa(2, 2) += (-tension * t).dot(-a.turned);
+        k.add_block(na, na, kaa);
+      }
+      if (nb >= 0) {
+        Eigen::Matrix3d kbb = b.j.transpose() * h * b.j;
+        kbb(2, 2) += (tension * t).dot(-b.turned);
+        k.add_block(nb, nb, kbb);
+      }
+      if (na >= 0 && nb >= 0) {
+        const Eigen::Matrix3d kab = -(a.j.transpose() * h * b.j);
+        k.add_block(na, nb, kab);
+        k.add_block(nb, na, kab.transpose());
+      }
     }
-    if (nb >= 0) {
-      const Eigen::Vector2d g = tension * t;
-      residual.segment<3>(dof_index(nb, 0)) += jb.transpose() * g;
-      Eigen::Matrix3d kbb = jb.transpose() * h * jb;
-      kbb(2, 2) += g.dot(-turned_b);
-      k.add_block(nb, nb, kbb);
-    }
-    if (na >= 0 && nb >= 0) {
-      const Eigen::Matrix3d kab = -(ja.transpose() * h * jb);
-      k.add_block(na, nb, kab);
-      k.add_block(nb, na, kab.transpose());
-    }
+    a = b;
   }
 }
 

@@ -330,13 +330,44 @@ TEST(CorotationalModel, SingularMatrixIsReportedNotFactorised) {
       dense(it.col(), it.row()) = it.value();
     }
   }
-  const double lowest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(dense).eigenvalues()(0);
+  // The lowest eigenvalue as exactly as double allows: the Rayleigh quotient
+  // of its eigenvector in long double (its error is of the order of the
+  // eigenvector's squared). The shifted matrix is then singular to the
+  // round-off of the factorisation itself (its last pivot ~10⁻¹³·|A_kk|, at
+  // the threshold), so an exactly singular one follows.
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(dense);
+  const Eigen::VectorXd v = eig.eigenvectors().col(0);
+  long double vav = 0.0L, vv = 0.0L;
+  for (int i = 0; i < dense.rows(); ++i) {
+    long double av = 0.0L;
+    for (int j = 0; j < dense.cols(); ++j) av += static_cast<long double>(dense(i, j)) * v(j);
+    vav += av * v(i);
+    vv += static_cast<long double>(v(i)) * v(i);
+  }
+  const double lowest = static_cast<double>(vav / vv);
   Eigen::SparseMatrix<double> singular = data.tangent;
   for (int col = 0; col < singular.outerSize(); ++col) singular.coeffRef(col, col) -= lowest;
   EXPECT_FALSE(data.factor.factorize(singular));
   EXPECT_GE(data.factor.failed_column(), 0);
   Eigen::VectorXd b = Eigen::VectorXd::Ones(nl.free_dof_count);
   EXPECT_THROW(data.factor.solve_in_place(b), std::logic_error);
+  // Exactly singular: a DOF in the middle of the order with no stiffness.
+  Eigen::SparseMatrix<double> decoupled = data.tangent;
+  const int k = nl.free_dof_count / 2 + 1;
+  for (int col = 0; col < decoupled.outerSize(); ++col) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(decoupled, col); it; ++it) {
+      if (it.row() == k || it.col() == k) it.valueRef() = 0.0;
+    }
+  }
+  EXPECT_FALSE(data.factor.factorize(decoupled));
+  EXPECT_EQ(data.factor.failed_column(), k);
+  // And the factorisation is usable again afterwards (its scratch is clean).
+  ASSERT_TRUE(data.factor.factorize(data.tangent));
+  Eigen::VectorXd x = Eigen::VectorXd::LinSpaced(nl.free_dof_count, -1.0, 2.0);
+  const Eigen::VectorXd rhs = x;
+  data.factor.solve_in_place(x);
+  Eigen::MatrixXd full = dense;
+  EXPECT_LT((full * x - rhs).cwiseAbs().maxCoeff(), 1e-9 * rhs.cwiseAbs().maxCoeff());
 }
 
 TEST(CorotationalModel, ExtraCouplingsEnterThePatternAndUndeclaredPairsThrow) {

@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <random>
+#include <stdexcept>
+#include <utility>
 
 #include "finite_difference.hpp"
 #include "ropegrip/model/finger_model.hpp"
@@ -28,19 +30,19 @@ struct FingerSetup {
         frame(build_nonlinear_frame_model(mesh, 35.0, RopeTension::couplings(rope))) {}
 };
 
-// The term's residual on all DOFs and its tangent as a dense free×free matrix.
+// The term's residual on all DOFs and its tangent as a dense free×free matrix
+// (in the free-DOF order of model.free_dofs).
 void evaluate(const NonlinearFrameModel& frame, ForceTerm& term, const Eigen::VectorXd& q,
-              Eigen::VectorXd& residual, Eigen::MatrixXd* tangent) {
+              Eigen::VectorXd& residual, Eigen::MatrixXd* tangent, double load_factor = 1.0) {
   NonlinearFrameData data(frame);
   data.tangent.coeffs().setZero();
   residual.setZero(frame.dof_count);
   TangentAccumulator k(frame, data.tangent);
-  term.add(frame, q, 1.0, residual, k);
+  term.add(frame, q, load_factor, residual, k);
   if (tangent == nullptr) return;
   const Eigen::MatrixXd upper = Eigen::MatrixXd(data.tangent);
   Eigen::MatrixXd full = upper + upper.transpose();
   full.diagonal() = upper.diagonal();
-  // Free-DOF (elimination) order → the order of model.free_dofs.
   *tangent = full;
 }
 
@@ -149,10 +151,9 @@ TEST(CircleContact, FrictionHoldsTheFingerUntilTheCone) {
   EXPECT_GT(pulled.friction_force_n, 0.0);
   EXPECT_EQ(pulled.slipping, 0);
   EXPECT_GT(pulled.force_on_finger_n.dot(along), 0.0);  // dragged along with the object
-  // While sticking, friction is nearly an elastic energy; the solver takes
-  // the symmetric part of its tangent (the direction τ turns with the
-  // sample), within 1 % of the finite differences here.
-  expect_tangent_matches(s.frame, contact, q, 2e-2);
+  // While the anchors and cones are fixed (one solve), friction is the
+  // gradient of a potential: its tangent is exact.
+  expect_tangent_matches(s.frame, contact, q, 1e-6);
   // Slide 1 mm: the anchored samples slip, friction at μ times their last
   // normal force (a sample that came into contact on the way has no anchor yet).
   contact.set_circle(centre, centre + 1.0 * along, radius);
@@ -160,6 +161,230 @@ TEST(CircleContact, FrictionHoldsTheFingerUntilTheCone) {
   EXPECT_GE(slid.slipping, stuck.active_segments - 2);
   EXPECT_LE(slid.friction_force_n, 0.5 * stuck.normal_force_n + 1e-9);
   EXPECT_GE(slid.friction_force_n, 0.85 * 0.5 * stuck.normal_force_n);
+}
+
+// The friction term's tangent against central differences of its residual,
+// with the shared checker: in stick (gaps within the regularisation) and in
+// slip (gaps far beyond it), at rest and in a deformed state, with the rigid
+// penalty of the twin and an object that slides and turns. The friction of a
+// Tresca step is the gradient of a potential, so its tangent is symmetric;
+// the checker fails it without the curvature of the gap (∇²g).
+TEST(CircleContact, FrictionTangentMatchesDifferencesInStickAndSlip) {
+  FingerSetup s(2);
+  const model::FingerGeometry& g = s.design.geometry;
+  const double k = 2000.0;
+  const double radius = 45.0;
+  const Eigen::Vector2d centre =
+      g.contact_point_mm(g.contact_s_mm(13) + 2.0) - (1.5 + radius - 0.02) * g.contact_inward_normal;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  Eigen::VectorXd deformed = Eigen::VectorXd::Zero(s.frame.dof_count);
+  for (int i = 0; i < deformed.size(); ++i) deformed(i) = (i % 3 == 2 ? 1e-4 : 1e-3) * noise(rng);
+  for (int c : s.frame.clamped_dofs) deformed(c) = 0.0;
+  struct Case {
+    const char* name;
+    double slide_mm;  // the object moves this far along the flank after the anchors are set
+    bool slip;
+  };
+  for (const Case& c : {Case{"stick", 4e-4, false}, Case{"slip", 0.05, true}}) {
+    for (const Eigen::VectorXd& q : {Eigen::VectorXd(Eigen::VectorXd::Zero(s.frame.dof_count)),
+                                     deformed}) {
+      SCOPED_TRACE(c.name);
+      CircleContact contact(g, s.mesh, 1.5, k);
+      contact.set_friction(0.5);
+      contact.set_circle(centre, centre, radius);
+      const FrictionCommit anchored = contact.commit(Eigen::VectorXd::Zero(s.frame.dof_count));
+      ASSERT_GE(anchored.new_anchors, 3);
+      // The object slides and turns a little (about its centre) meanwhile.
+      const Eigen::Vector2d moved = centre + c.slide_mm * g.contact_tangent;
+      contact.set_circle(moved, moved, radius, 0.0, 1e-6);
+      const ContactResult r = contact.evaluate(q);
+      ASSERT_TRUE(r.in_contact);
+      ASSERT_GT(r.friction_force_n, 0.0);
+      if (c.slip) {
+        EXPECT_EQ(r.slipping, anchored.new_anchors);
+        EXPECT_GT(r.max_tangential_gap_mm, 10.0 * contact.stick_gap_limit_mm());
+      } else {
+        EXPECT_EQ(r.slipping, 0);
+        EXPECT_LT(r.max_tangential_gap_mm, contact.stick_gap_limit_mm());
+      }
+      Eigen::VectorXd residual;
+      Eigen::MatrixXd tangent;
+      evaluate(s.frame, contact, q, residual, &tangent);
+      const auto fd = [&](const Eigen::VectorXd& x, Eigen::VectorXd& out) {
+        Eigen::VectorXd full;
+        evaluate(s.frame, contact, from_free(s.frame, q, x), full, nullptr);
+        out = free_part(s.frame, full);
+      };
+      // Central differences over 1e-7 mm of a tanh over ε = 1 µm: truncation
+      // ~(h/ε)² of the stick stiffness, hence the absolute tolerance
+      // (5·10⁻⁸ of the largest entry, the penalty's 2000 N/mm and more).
+      const testing::DifferenceOptions options{1e-7, 1e-5, 2e-3};
+      const auto check = testing::check_jacobian(fd, free_part(s.frame, q), tangent, options);
+      EXPECT_TRUE(check.passed) << check.report();
+      std::printf("[ friction tangent ] %s: max error %.3g (largest entry %.3g)\n", c.name,
+                  check.max_abs_error, tangent.cwiseAbs().maxCoeff());
+      // The same term without the friction makes a different tangent the
+      // checker rejects: friction is in it, not hidden under the penalty.
+      CircleContact frictionless(g, s.mesh, 1.5, k);
+      frictionless.set_circle(moved, moved, radius, 0.0, 1e-6);
+      Eigen::VectorXd r0;
+      Eigen::MatrixXd k0;
+      evaluate(s.frame, frictionless, q, r0, &k0);
+      EXPECT_FALSE(testing::check_jacobian(fd, free_part(s.frame, q), k0, options).passed);
+    }
+  }
+}
+
+// A grasp in miniature, tick by tick as the twin runs it: the finger (with
+// its rope) turns about its pivot, the finger-frame origin, into a fixed
+// 90 mm object first touching the flank at node 13; in the finger frame the
+// object turns about the origin by the finger's angle. One Newton solve per
+// tick, then the contact's forces and commit().
+struct MiniGrasp {
+  FingerSetup s;
+  RopeTension rope;
+  CircleContact contact;
+  NonlinearFrameData data;
+  Eigen::VectorXd zero;
+  Eigen::Vector2d centre0;
+  double radius = 45.0;
+  double angle = 0.0;
+  int iterations = 0;
+
+  MiniGrasp(double friction, int elements_per_segment)
+      : s(elements_per_segment),
+        rope(s.rope, s.mesh),
+        contact(s.design.geometry, s.mesh, 1.5, 2000.0),
+        data(s.frame),
+        zero(Eigen::VectorXd::Zero(s.frame.dof_count)) {
+    const model::FingerGeometry& g = s.design.geometry;
+    centre0 = g.contact_point_mm(g.contact_s_mm(13)) - (1.5 + radius) * g.contact_inward_normal;
+    contact.set_friction(friction);
+    reset(data);
+    if (!solve_static(s.frame, data, zero, 1, NewtonOptions{}, {&rope}).converged) {
+      throw std::runtime_error("rest state");
+    }
+  }
+  Eigen::Vector2d centre(double a) const {
+    return Eigen::Vector2d(std::cos(a) * centre0.x() - std::sin(a) * centre0.y(),
+                           std::sin(a) * centre0.x() + std::cos(a) * centre0.y());
+  }
+  // One tick: the finger turns by `step` rad. Returns the contact at the new
+  // equilibrium (before commit) and what commit did.
+  std::pair<ContactResult, FrictionCommit> tick(double step) {
+    const double next = angle + step;
+    contact.set_circle(centre(angle), centre(next), radius, angle, next);
+    NewtonOptions o;
+    o.force_tolerance_n = 1e-7;
+    const NewtonReport r = solve_static(s.frame, data, zero, 1, o, {&rope, &contact});
+    if (!r.converged) throw std::runtime_error(r.reason);
+    iterations += r.iterations;
+    angle = next;
+    const ContactResult c = contact.evaluate(data.q);
+    return {c, contact.commit(data.q)};
+  }
+};
+
+// With a large μ the contact sticks: no anchored sample slides along the
+// object between ticks beyond the regularisation (its gap stays within
+// ε·atanh(0.99) of its anchor), and the contact stays on its first-touch
+// point. At μ = 0.5 the same closing slides the loaded samples every tick:
+// the rotation drives the contact point 52° off the normal, and the flank,
+// stiff along itself (≈25 N/mm) and soft across (≈1 N/mm), would need μ of
+// the order of a hundred to hold it (at μ = 100 it still slips some 7 µm a
+// tick).
+TEST(CircleContact, ALargeFrictionSticksAndASmallOneSlides) {
+  for (double mu : {0.5, 1000.0}) {
+    SCOPED_TRACE(mu);
+    MiniGrasp grasp(mu, 2);
+    double slipped_share_sum = 0.0, slip_max = 0.0, gap_max = 0.0;
+    int ticks = 0;
+    ContactResult last;
+    while (last.force_n < 5.0 && ticks < 1000) {
+      const auto [c, commit] = grasp.tick(5e-4);
+      last = c;
+      if (!c.in_contact) continue;
+      ++ticks;
+      slipped_share_sum += commit.slipped_normal_force_n / c.normal_force_n;
+      slip_max = std::max(slip_max, commit.max_slip_mm);
+      gap_max = std::max(gap_max, c.max_tangential_gap_mm);
+    }
+    ASSERT_GE(last.force_n, 5.0);
+    const double first_s = grasp.s.design.geometry.contact_s_mm(13);
+    std::printf("[ stick ] mu %g: %d ticks in contact to %.2f N (s %.2f mm, first %.2f mm); "
+                "slipped share of the normal force %.3f; largest slip %.3g mm, gap %.3g mm "
+                "(stick limit %.3g mm)\n",
+                mu, ticks, last.force_n, last.position_s_mm, first_s, slipped_share_sum / ticks,
+                slip_max, gap_max, grasp.contact.stick_gap_limit_mm());
+    if (mu > 100.0) {
+      EXPECT_EQ(slip_max, 0.0);
+      EXPECT_LE(gap_max, grasp.contact.stick_gap_limit_mm());
+      EXPECT_NEAR(last.position_s_mm, first_s, 0.5);  // within a sample spacing
+    } else {
+      EXPECT_GT(slipped_share_sum / ticks, 0.9);
+      EXPECT_GT(slip_max, 5.0 * grasp.contact.stick_gap_limit_mm());
+      EXPECT_LT(last.position_s_mm, first_s - 5.0);  // slides, rolls toward the tip
+    }
+  }
+}
+
+// Equilibrium with friction: in a sliding contact (μ = 0.5, the friction at
+// its cone, half the normal force), the clamp reactions, the contact force
+// (normal and friction parts, as evaluate() reports it) and the rope's pull
+// on the finger cancel, forces and moment about the origin (deformed
+// positions).
+TEST(CircleContact, FrictionalContactRopeAndClampsAreInEquilibrium) {
+  MiniGrasp grasp(0.5, 2);
+  ContactResult c;
+  while (c.force_n < 3.0) c = grasp.tick(5e-4).first;
+  // One more tick, checked before commit() touches the anchors.
+  const double next = grasp.angle + 5e-4;
+  grasp.contact.set_circle(grasp.centre(grasp.angle), grasp.centre(next), grasp.radius,
+                           grasp.angle, next);
+  NewtonOptions o;
+  o.force_tolerance_n = 1e-9;
+  o.displacement_tolerance_mm = 1e-9;
+  const NewtonReport r = solve_static(grasp.s.frame, grasp.data, grasp.zero, 1, o,
+                                      {&grasp.rope, &grasp.contact});
+  ASSERT_TRUE(r.converged) << r.reason;
+  const Eigen::VectorXd& q = grasp.data.q;
+  c = grasp.contact.evaluate(q);
+  ASSERT_TRUE(c.in_contact);
+  EXPECT_GT(c.friction_force_n, 0.45 * c.normal_force_n);  // sliding at the cone
+  EXPECT_GT(c.slipping, 0);
+  const NonlinearFrameModel& frame = grasp.s.frame;
+  Eigen::VectorXd contact_residual, rope_residual;
+  evaluate(frame, grasp.contact, q, contact_residual, nullptr);
+  evaluate(frame, grasp.rope, q, rope_residual, nullptr);
+  // Force and moment about the origin that a term's residual puts on the finger.
+  auto resultant = [&](const Eigen::VectorXd& res) {
+    Eigen::Vector3d out = Eigen::Vector3d::Zero();
+    for (int n = 0; n < frame.node_count; ++n) {
+      const Eigen::Vector2d x = grasp.s.mesh.nodes_mm[static_cast<size_t>(n)] + q.segment<2>(3 * n);
+      const Eigen::Vector3d f = -res.segment<3>(3 * n);
+      out.head<2>() += f.head<2>();
+      out(2) += x.x() * f.y() - x.y() * f.x() + f(2);
+    }
+    return out;
+  };
+  const Eigen::Vector3d contact = resultant(contact_residual);
+  const Eigen::Vector3d rope = resultant(rope_residual);
+  // The contact's residual is the force evaluate() reports.
+  EXPECT_NEAR((contact.head<2>() - c.force_on_finger_n).norm(), 0.0, 1e-12 * c.force_n);
+  Eigen::Vector3d clamps = Eigen::Vector3d::Zero();
+  for (int node : grasp.s.mesh.clamped_nodes) {
+    const Eigen::Vector2d x = grasp.s.mesh.nodes_mm[static_cast<size_t>(node)] + q.segment<2>(3 * node);
+    const Eigen::Vector3d rf = grasp.data.reactions.segment<3>(3 * node);
+    clamps.head<2>() += rf.head<2>();
+    clamps(2) += x.x() * rf.y() - x.y() * rf.x() + rf(2);
+  }
+  const Eigen::Vector3d sum = clamps + contact + rope;
+  std::printf("[ equilibrium ] contact %.4f N (friction %.4f N), rope %.4f N: |sum F| %.2e N, "
+              "sum M %.2e N mm\n",
+              c.force_n, c.friction_force_n, rope.head<2>().norm(), sum.head<2>().norm(), sum(2));
+  EXPECT_LT(sum.head<2>().norm(), 1e-7 * c.force_n);
+  EXPECT_LT(std::abs(sum(2)), 1e-7 * std::abs(contact(2)) + 1e-6);
 }
 
 TEST(CircleContact, IndentationIsInEquilibriumWithTheClamps) {

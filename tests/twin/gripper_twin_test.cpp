@@ -42,11 +42,25 @@ TEST(GripperTwin, AGraspClosesTouchesAtTheNodeAndReachesTheForce) {
   }
   EXPECT_GE(mean, c.grasp.final_force_n);
   EXPECT_LT(mean, 1.2 * c.grasp.final_force_n);
+  // Stopping and holding cost little: each tick starts from the last
+  // equilibrium carried on in proportion to the finger's turn, so the
+  // deceleration does not throw the start out of contact, and a finger that
+  // no longer moves keeps its equilibrium (docs/twin.md, "Cost").
+  int stop_iterations = 0, unmoved = 0;
+  for (size_t k = static_cast<size_t>(run.force_reached_tick) + 1; k < run.samples.size(); ++k) {
+    for (const FingerSample& f : run.samples[k].fingers) {
+      EXPECT_LE(f.newton_iterations, 3) << "tick " << k;
+      stop_iterations += f.newton_iterations;
+      unmoved += run.samples[k].microsteps == run.samples[k - 1].microsteps ? 1 : 0;
+    }
+  }
+  EXPECT_GT(unmoved, 3 * 150);  // the hold (0.2 s) and more
+  EXPECT_LT(stop_iterations, 300);
   std::printf(
-      "[ twin ] %zu ticks, first contact %ld, force reached %ld, %d Newton iterations, "
-      "final mean force %.3f N\n",
+      "[ twin ] %zu ticks, first contact %ld, force reached %ld, %d Newton iterations (%d after "
+      "the force), final mean force %.3f N\n",
       run.samples.size(), run.first_contact_tick, run.force_reached_tick, run.newton_iterations,
-      mean);
+      stop_iterations, mean);
 }
 
 TEST(GripperTwin, AGraspThatStartsOnANodeRunsOnAFinerMesh) {
@@ -61,6 +75,55 @@ TEST(GripperTwin, AGraspThatStartsOnANodeRunsOnAFinerMesh) {
   ASSERT_GE(run.force_reached_tick, 0);
   const TwinSample& end = run.samples.back();
   for (const FingerSample& f : end.fingers) EXPECT_GT(f.true_force_n, c.grasp.final_force_n * 0.9);
+}
+
+// Coulomb friction in a grasp (docs/twin.md, "Friction"). As the finger
+// turns into the object, the contact point's motion is mostly tangential
+// (52° off the normal at node 13): the flank slides toward its foot across
+// the object, which is why the frictionless contact migrates toward the tip.
+// Friction on the finger opposes that sliding, so with μ = 0.5 the contact
+// stays nearer its first-touch node (larger s at 10 N). The contact slides at
+// the cone, so of |F| = 10 N only N = |F|/√(1 + μ²) is normal; the rope
+// follows the normal force (−0.17 mm/N at node 13, a force along the flank
+// moves it 40× less): the rope shortens less. And with the tangential force
+// added to |F| the grasp reaches the force sooner.
+TEST(GripperTwin, FrictionKeepsTheContactNearItsNodeAndReducesTheRopeSignal) {
+  const model::GripperConfig c = paper();
+  struct AtForce {
+    double time_s = -1.0, s_mm = 0.0, rope_mm = 0.0, first_s_mm = 0.0;
+  };
+  auto run_with = [&](double mu) {
+    GraspCase g;
+    g.diameter_mm = 90.0;
+    g.contact_node = 13;
+    g.friction_coefficient = mu;
+    const GraspRun run = simulate_grasp(c, g);
+    EXPECT_GE(run.force_reached_tick, 0);
+    AtForce at;
+    for (const TwinSample& t : run.samples) {
+      if (t.fingers[0].true_force_n >= c.grasp.final_force_n) {
+        at = {t.time_s, t.fingers[0].true_position_s_mm, t.fingers[0].rope_change_mm,
+              run.contact_s_mm};
+        break;
+      }
+    }
+    EXPECT_GE(at.time_s, 0.0);
+    for (const FingerSample& f : run.samples.back().fingers) {
+      EXPECT_TRUE(f.in_contact);
+      EXPECT_GT(f.true_force_n, c.grasp.final_force_n);
+    }
+    return at;
+  };
+  const AtForce dry = run_with(0.0);
+  const AtForce rough = run_with(0.5);
+  std::printf("[ friction ] at 10 N, finger 1: mu 0: t %.3f s, s %.2f mm, rope %.4f mm; "
+              "mu 0.5: t %.3f s, s %.2f mm, rope %.4f mm\n",
+              dry.time_s, dry.s_mm, dry.rope_mm, rough.time_s, rough.s_mm, rough.rope_mm);
+  EXPECT_GT(rough.s_mm, dry.s_mm + 2.0);  // nearer node 13 (s = 55.6 mm)
+  EXPECT_LT(rough.s_mm, rough.first_s_mm - 5.0);  // but it still rolls toward the tip
+  EXPECT_GT(rough.rope_mm, dry.rope_mm);  // both negative: it shortens less
+  EXPECT_LT(rough.rope_mm / dry.rope_mm, 1.0 / std::sqrt(1.0 + 0.25));
+  EXPECT_LT(rough.time_s, dry.time_s);
 }
 
 TEST(GripperTwin, IsDeterministicForASeed) {

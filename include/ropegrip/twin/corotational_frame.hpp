@@ -81,9 +81,13 @@ CorotationalLocalState corotational_local_state(const model::MeshElement& e,
 // up-looking LDLᵀ (elimination tree + sparse triangular solves, Davis, "Direct
 // Methods for Sparse Linear Systems", ch. 4) is done here on the upper
 // triangle of a column-major matrix whose rows/columns are already in
-// elimination order (the model renumbers the free DOFs with AMD once). The
+// elimination order (the model renumbers the free nodes with AMD once). The
 // analysis stores every row pattern of L, so factorize() walks fixed index
-// lists. No
+// lists. A pattern made of whole 3×3 blocks on (3I..3I+2, 3K..3K+2) (a node's
+// three DOFs together, as the model numbers them) is factorised by blocks:
+// A = L D Lᵀ with L unit block-lower and D block-diagonal, each 3×3 pivot
+// block by its own scalar LDLᵀ, which is the scalar LDLᵀ in the same order
+// done with 3×3 operations; any other pattern entry by entry. No
 // pivoting: an indefinite but nonsingular tangent factorises, and the number
 // of negative pivots is its number of negative eigenvalues (Sylvester).
 class SparseLdlt {
@@ -100,23 +104,36 @@ class SparseLdlt {
   int size() const { return n_; }
   int negative_pivots() const { return negative_pivots_; }
   int failed_column() const { return failed_column_; }
-  Eigen::Index factor_nonzeros() const { return static_cast<Eigen::Index>(li_.size()); }
+  bool blocked() const { return blocked_; }  // factorised by 3×3 blocks
+  // Nonzeros of L below its unit diagonal (scalar entries, either way).
+  Eigen::Index factor_nonzeros() const;
+
+  // The symbolic factorisation of an upper pattern (column starts `ap`, row
+  // indices `ai`, n columns): L's column starts and row indices, and row k's
+  // pattern in topological order with where each L(k, i) is stored.
+  struct Symbolic {
+    std::vector<int> lp, li, row_start, row_column, row_position;
+  };
 
  private:
+  bool factorize_blocked(const Eigen::SparseMatrix<double>& upper);
+
   int n_ = 0;
   int negative_pivots_ = 0;
   int failed_column_ = -1;
   bool factorized_ = false;
-  std::vector<int> lp_;     // column starts of L
-  std::vector<int> li_;     // row indices of L, ascending in each column
-  std::vector<double> lx_;  // values of L (unit diagonal not stored)
-  std::vector<double> d_;   // D
-  std::vector<double> y_;   // scratch, all zero between calls
-  // Row k of L: columns row_column_[row_start_[k] .. row_start_[k+1]) in
-  // topological order, L(k, i) stored at lx_[row_position_[·]].
-  std::vector<int> row_start_;
-  std::vector<int> row_column_;
-  std::vector<int> row_position_;
+  bool blocked_ = false;
+  Symbolic sym_;            // of the scalar pattern, or of the block pattern
+  std::vector<double> lx_;  // values of L (unit diagonal not stored); 9 a block, column-major
+  std::vector<double> d_;   // D; blocked: D_K⁻¹, 9 a block column
+  std::vector<double> y_;   // scratch, all zero between calls (9 a block if blocked)
+  // Blocked: for block column K, the blocks of A's upper triangle
+  // a_row_[a_start_[K] .. a_start_[K+1]) and, 9 per block, the position in
+  // valuePtr() of each entry (column-major; a diagonal block's lower entries
+  // point at their upper mirror).
+  std::vector<int> a_start_;
+  std::vector<int> a_row_;
+  std::vector<int> a_pos_;
 };
 
 // ---------------------------------------------------------------------------
@@ -146,6 +163,12 @@ struct NonlinearFrameModel {
   std::vector<int> coupling_node;
   std::vector<int> block_value_index;
   std::vector<std::array<int, 4>> element_blocks;  // couplings (a,a), (a,b), (b,a), (b,b)
+  // Element i's tangent entries in the stored triangle: for t in
+  // [element_scatter_start[i], element_scatter_start[i+1]), the entry at
+  // 6·column + row of its 6×6 goes to valuePtr()[element_scatter_value[t]].
+  std::vector<int> element_scatter_start;
+  std::vector<int> element_scatter_local;
+  std::vector<int> element_scatter_value;
 
   // Upper triangle of the free tangent in free-DOF numbering, all values 0:
   // the pattern every NonlinearFrameData copies.
@@ -188,8 +211,10 @@ struct NonlinearFrameData {
 // Sets q to zero (the undeformed, unloaded state).
 void reset(NonlinearFrameData& data);
 
-// Internal force (all DOFs) and tangent values (free DOFs) at data.q.
-void assemble_internal(const NonlinearFrameModel& model, NonlinearFrameData& data);
+// Internal force (all DOFs) and, if with_tangent, the tangent values (free
+// DOFs) at data.q. Without the tangent data.tangent keeps its values.
+void assemble_internal(const NonlinearFrameModel& model, NonlinearFrameData& data,
+                       bool with_tangent = true);
 
 // Adds dense blocks to a tangent on node pairs of the model's pattern. A term
 // adds its whole ∂r/∂q (both (i, j) and (j, i) blocks); only the upper
@@ -199,6 +224,10 @@ void assemble_internal(const NonlinearFrameModel& model, NonlinearFrameData& dat
 class TangentAccumulator {
  public:
   TangentAccumulator(const NonlinearFrameModel& model, Eigen::SparseMatrix<double>& tangent);
+  // One that keeps nothing: a residual-only evaluation. Terms may skip their
+  // tangent work when !active().
+  explicit TangentAccumulator(const NonlinearFrameModel& model);
+  bool active() const { return values_ != nullptr; }
 
   // ∂r_i/∂q_j += block (3×3, rows: node_i's DOFs, columns: node_j's DOFs).
   void add_block(int node_i, int node_j, const Eigen::Matrix3d& block);
@@ -207,7 +236,7 @@ class TangentAccumulator {
 
  private:
   const NonlinearFrameModel* model_;
-  double* values_;
+  double* values_ = nullptr;
 };
 
 // A configuration-dependent force on the finger (contact, rope tension, ...).

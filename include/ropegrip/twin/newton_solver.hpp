@@ -51,6 +51,11 @@ struct NewtonOptions {
   // to its chord) above this is rejected: the small-strain local element is
   // meaningless there, or an iterate jumped to another 2π branch.
   double max_local_rotation_rad = 1.0;
+  // After convergence, assemble and factorise the tangent at the solution
+  // for NewtonReport::negative_pivots (one assembly and one factorisation
+  // more per solve). Off: negative_pivots is 0 and data.tangent / data.factor
+  // may belong to the last Newton iterate before the solution.
+  bool check_stability = true;
 };
 
 struct NewtonReport {
@@ -63,6 +68,7 @@ struct NewtonReport {
   // Negative pivots of the tangent at the converged state = its negative
   // eigenvalues: > 0 is an unstable equilibrium (past a buckling or limit
   // load: load control cannot reach it physically); −1: singular there.
+  // Only with NewtonOptions::check_stability.
   int negative_pivots = 0;
   std::string reason;  // "converged", or what failed, at which λ and by how much
 };
