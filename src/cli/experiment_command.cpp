@@ -96,9 +96,24 @@ int run_experiment(const ExperimentOptions& o) {
                        std::to_string(geometry.contact_foot_node - 1));
     }
   }
-  for (double d : o.diameters_mm) {
+  for (size_t i = 0; i < o.diameters_mm.size(); ++i) {
+    const double d = o.diameters_mm[i];
     if (!(d > 0.0) || !std::isfinite(d))
       throw UsageError("--diameters-mm: " + std::to_string(d) + ": expected positive diameters");
+    for (size_t k = 0; k < i; ++k) {
+      // Each case writes files named by its diameter (0.1 mm) and node.
+      if (std::abs(o.diameters_mm[k] - d) < 0.05)
+        throw UsageError(
+            "--diameters-mm: " + std::to_string(d) +
+            " repeats an earlier diameter: expected each diameter once (0.1 mm apart)");
+    }
+  }
+  for (size_t i = 0; i < o.nodes.size(); ++i) {
+    for (size_t k = 0; k < i; ++k) {
+      if (o.nodes[k] == o.nodes[i])
+        throw UsageError("--nodes: node " + std::to_string(o.nodes[i]) +
+                         " repeats: expected each node once");
+    }
   }
   if (!(o.modulus_error > -0.9 && o.modulus_error < 10.0))
     throw UsageError("--modulus-error " + std::to_string(o.modulus_error) +
@@ -134,7 +149,8 @@ int run_experiment(const ExperimentOptions& o) {
   if (!out_dir.empty()) {
     for (const CaseResult& c : r.cases) {
       char name[64];
-      std::snprintf(name, sizeof name, "grasp_d%.0f_n%d.csv", c.diameter_mm, c.node);
+      std::snprintf(name, sizeof name, "grasp_d%g_n%d.csv", std::round(10.0 * c.diameter_mm) / 10.0,
+                    c.node);
       write_case_csv(out_dir / name, c);
     }
     write_experiment_figures(out_dir, r);

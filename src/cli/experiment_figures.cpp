@@ -1,6 +1,7 @@
 // The paper's Figs. 7–9 for every case of `ropegrip experiment --out DIR`,
 // drawn with the studio's chart code (src/studio/charts).
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "commands.hpp"
@@ -26,7 +27,7 @@ void write_experiment_figures(const std::filesystem::path& dir,
                               const experiment::ExperimentResult& result) {
   for (const experiment::CaseResult& c : result.cases) {
     char stem[64];
-    std::snprintf(stem, sizeof stem, "d%.0f_n%d", c.diameter_mm, c.node);
+    std::snprintf(stem, sizeof stem, "d%g_n%d", std::round(10.0 * c.diameter_mm) / 10.0, c.node);
     char title[96];
     std::snprintf(title, sizeof title, "D = %.0f mm, first contact at node %d", c.diameter_mm,
                   c.node);

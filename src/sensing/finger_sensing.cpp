@@ -23,7 +23,10 @@ float lerp(float a, float b, float t) {
 
 // Signed difference of two wrapped ADC codes, in (−modulus/2, modulus/2].
 float code_difference(std::uint16_t code, std::uint16_t reference, std::uint16_t modulus) {
-  std::int32_t d = static_cast<std::int32_t>(code) - static_cast<std::int32_t>(reference);
+  // A code at or beyond the modulus (a 16-bit word from a 12-bit ADC) is the
+  // same angle as its remainder.
+  std::int32_t d =
+      static_cast<std::int32_t>(code % modulus) - static_cast<std::int32_t>(reference % modulus);
   const std::int32_t m = modulus;
   if (d > m / 2) d -= m;
   if (d <= -m / 2) d += m;
@@ -51,13 +54,20 @@ void column_response(const SensingTables& t, int j, float m, float* force_n, flo
     return;
   }
   if (k == levels) {
+    // Past the table: straight on along the last segment (a quadratic would
+    // run away), never below zero; flagged.
     *beyond = true;
     if (levels == 1) {
       *force_n = kForceScale * f[0] * m / t.level_counts[0];
       *position_mm = kPositionScale * p[0];
       return;
     }
-    k = levels - 1;  // extrapolate the last segment
+    const float u = (m - t.level_counts[levels - 2]) /
+                    (t.level_counts[levels - 1] - t.level_counts[levels - 2]);
+    const float force = kForceScale * lerp(f[levels - 2], f[levels - 1], u);
+    *force_n = force > 0.0f ? force : 0.0f;
+    *position_mm = kPositionScale * p[levels - 1];
+    return;
   }
   // Quadratic through three levels (k−2 … k, or k−1 … k+1): along a column
   // the contact rolls, so force and position bend between levels.
@@ -182,6 +192,8 @@ void FingerSensing::start_contact(const SensingTables& t, float angle, std::uint
   last_smoothed_ = 0.0f;
   levels_seen_ = 0;
   fitted_ = false;
+  fit_levels_ = 0;
+  outliers_ = 0;
   column_ = column_of_s(t, t.nodes[t.prior_node_index].s_mm);
   paper_node_ = t.prior_node_index;
   sigma_s_mm_ = 0.0f;
@@ -207,6 +219,18 @@ void FingerSensing::smooth(const SensingTables& t, float angle, float counts) {
   // term (Richardson): y ≈ (4·ŷ(W/2) − ŷ(W)) / 3.
   const float x = angle - contact_angle_;
   const float y = static_cast<float>(t.rope_sign) * counts;
+  // Glitch gate: a reading far off the line's prediction is held back for up
+  // to three readings in a row (a spike), accepted after that (a real step).
+  // Unchecked, one spike would latch a false level crossing for the grasp.
+  if (wide_.weight >= 4.0f) {
+    const float predicted = (4.0f * narrow_.at(x) - wide_.at(x)) / 3.0f;
+    const float gate = 8.0f * t.noise_counts + 6.0f;
+    if (std::fabs(y - predicted) > gate && outliers_ < 3) {
+      ++outliers_;
+      return;
+    }
+  }
+  outliers_ = 0;
   wide_.add(x, y, t.smoothing_readings);
   narrow_.add(x, y, 0.5f * t.smoothing_readings);
   slope_ = wide_.slope();
@@ -239,13 +263,18 @@ void FingerSensing::fit_location(const SensingTables& t) {
   // for each neighbouring pair the best u and offset are a straight-line
   // least-squares fit in closed form (docs/sensing.md §4).
   const int n = levels_seen_;
+  // Past the levels the fitted pair reaches, fewer columns could compete and
+  // the fit would be pushed onto far ones: the location stays as found.
+  if (fitted_ && n > fit_levels_) return;
   const float inv_n = 1.0f / static_cast<float>(n);
   float best_sse = kInfinity;
   float best_u = 0.0f;
   float best_spread = 0.0f;
   int best_j = -1;
+  // Into local arrays: a level no pair reaches leaves the last fit in place.
   float hyp_sse[kHypotheses];
-  hypotheses_ = 0;
+  float hyp_column[kHypotheses];
+  int count = 0;
   for (int j = 0; j + 1 < t.column_count; ++j) {
     if (t.column_levels[j] < n || t.column_levels[j + 1] < n) continue;
     // e_k = φ_k − rot_j,k and Δ_k = rot_j+1,k − rot_j,k: fit e = φ₀ + u·Δ.
@@ -268,17 +297,17 @@ void FingerSensing::fit_location(const SensingTables& t) {
     u = clampf(u, 0.0f, 1.0f);
     const float sse = see - 2.0f * u * sde + u * u * sdd;
     // Keep the kHypotheses smallest, sorted (insertion into a tiny array).
-    int at = hypotheses_ < kHypotheses ? hypotheses_++ : kHypotheses;
+    int at = count < kHypotheses ? count++ : kHypotheses;
     while (at > 0 && hyp_sse[at - 1] > sse) {
       if (at < kHypotheses) {
         hyp_sse[at] = hyp_sse[at - 1];
-        hyp_column_[at] = hyp_column_[at - 1];
+        hyp_column[at] = hyp_column[at - 1];
       }
       --at;
     }
     if (at < kHypotheses) {
       hyp_sse[at] = sse;
-      hyp_column_[at] = static_cast<float>(j) + u;
+      hyp_column[at] = static_cast<float>(j) + u;
     }
     if (sse < best_sse) {
       best_sse = sse;
@@ -287,8 +316,10 @@ void FingerSensing::fit_location(const SensingTables& t) {
       best_j = j;
     }
   }
-  if (best_j < 0) return;  // every column saturates before this level
+  if (best_j < 0) return;  // every pair saturates before this level
   column_ = static_cast<float>(best_j) + best_u;
+  const std::uint8_t a = t.column_levels[best_j], b = t.column_levels[best_j + 1];
+  fit_levels_ = a < b ? a : b;
   // Expected scatter of a level's angle: the smoothed signal's noise over
   // the slope; the fit's own residual if that is larger.
   const float sigma_counts = t.noise_counts * std::sqrt(2.0f / t.smoothing_readings) + 0.05f;
@@ -300,8 +331,11 @@ void FingerSensing::fit_location(const SensingTables& t) {
   const float sigma_phi = residual > sigma_level ? residual : sigma_level;
   const float spacing = t.column_s_mm[best_j + 1] - t.column_s_mm[best_j];
   sigma_s_mm_ = best_spread > 0.0f ? spacing * sigma_phi / std::sqrt(best_spread) : kInfinity;
-  for (int h = 0; h < hypotheses_; ++h)
+  hypotheses_ = static_cast<std::uint8_t>(count);
+  for (int h = 0; h < count; ++h) {
+    hyp_column_[h] = hyp_column[h];
     hyp_weight_[h] = std::exp(-(hyp_sse[h] - hyp_sse[0]) / (2.0f * sigma_phi * sigma_phi));
+  }
   fitted_ = true;
 }
 
@@ -313,9 +347,8 @@ void FingerSensing::estimate_model(const SensingTables& t) {
   const int count = fitted_ ? hypotheses_ : t.column_count;
   float force = 0.0f, position = 0.0f, total = 0.0f;
   for (int h = 0; h < count; ++h) {
-    const float c =
-        clampf(fitted_ ? hyp_column_[h] : static_cast<float>(h), 0.0f,
-               static_cast<float>(t.column_count - 1));
+    const float c = clampf(fitted_ ? hyp_column_[h] : static_cast<float>(h), 0.0f,
+                           static_cast<float>(t.column_count - 1));
     const float w = fitted_ ? hyp_weight_[h] : 1.0f;
     if (fitted_ && h > 0 && w < 1e-3f) break;  // sorted: the rest weigh even less
     int j = static_cast<int>(c);
@@ -327,10 +360,10 @@ void FingerSensing::estimate_model(const SensingTables& t) {
     column_response(t, j + 1, smoothed_, &f1, &p1, &beyond1);
     if (h == 0 && ((u < 1.0f && beyond0) || (u > 0.0f && beyond1))) e.flags |= kFlagBeyondTable;
     force += w * lerp(f0, f1, u);
-    if (fitted_ ? h == 0 : std::fabs(c - column_) < 0.5f) position = lerp(p0, p1, u);
+    if (fitted_ ? h == 0 : h == static_cast<int>(column_ + 0.5f)) position = lerp(p0, p1, u);
     total += w;
   }
-  e.force_n = force / total;
+  e.force_n = total > 0.0f ? force / total : 0.0f;
   e.position_s_mm = position;
   e.first_contact_s_mm = column_s(t, column_);
   e.node_id = t.nodes[nearest_node(t, e.position_s_mm)].node_id;
@@ -427,7 +460,9 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const DriveTr
     out_.rope_counts = counts;
     // Moment b: the rope leaves its free baseline for several readings in a
     // row (one noisy reading or a backlash jolt does not start a contact).
-    if (std::fabs(counts) >= t.detect_threshold_counts) {
+    // Pressing moves the rope one way (rope_sign); a departure the other way
+    // is no press, and detecting it would flap against the release below.
+    if (static_cast<float>(t.rope_sign) * counts >= t.detect_threshold_counts) {
       if (beyond_ == 0) {
         beyond_angle_ = angle;
         beyond_time_us_ = time_us;

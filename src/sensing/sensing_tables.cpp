@@ -9,13 +9,13 @@ namespace {
 
 // One description of the payload layout, walked by the writer, the reader
 // and the size count alike, so the three cannot disagree.
-template <class Visitor>
-void visit_fields(SensingTables& t, Visitor& v) {
+template <class Tables, class Visitor>
+void visit_fields(Tables& t, Visitor& v) {
   v(t.microsteps_per_mm);
   v(t.backlash_mm);
   v(t.linkage_travel_step_mm);
   v(t.linkage_points);
-  for (float& a : t.finger_angle_rad) v(a);
+  for (auto& a : t.finger_angle_rad) v(a);
   v(t.counts_per_rope_mm);
   v(t.adc_modulus);
   v(t.noise_counts);
@@ -28,7 +28,7 @@ void visit_fields(SensingTables& t, Visitor& v) {
   v(t.tip_y_mm);
   v(t.node_count);
   v(t.prior_node_index);
-  for (PaperNode& n : t.nodes) {
+  for (auto& n : t.nodes) {
     v(n.node_id);
     v(n.s_mm);
     v(n.distance_to_tip_mm);
@@ -43,21 +43,21 @@ void visit_fields(SensingTables& t, Visitor& v) {
   v(t.column_count);
   v(t.level_count);
   v(t.rope_sign);
-  for (float& l : t.level_counts) v(l);
-  for (float& s : t.column_s_mm) v(s);
-  for (std::uint8_t& n : t.column_levels) v(n);
+  for (auto& l : t.level_counts) v(l);
+  for (auto& s : t.column_s_mm) v(s);
+  for (auto& n : t.column_levels) v(n);
   for (auto& row : t.rotation)
-    for (std::int16_t& x : row) v(x);
+    for (auto& x : row) v(x);
   for (auto& row : t.force)
-    for (std::int16_t& x : row) v(x);
+    for (auto& x : row) v(x);
   for (auto& row : t.position)
-    for (std::int16_t& x : row) v(x);
+    for (auto& x : row) v(x);
 }
 
 struct SizeCounter {
   std::size_t bytes = 0;
   template <class T>
-  void operator()(T&) {
+  void operator()(const T&) {
     bytes += sizeof(T);
   }
 };
@@ -76,7 +76,7 @@ std::uint32_t to_bits(T value) {
 struct Writer {
   std::uint8_t* out;
   template <class T>
-  void operator()(T& value) {
+  void operator()(const T& value) {
     const std::uint32_t bits = to_bits(value);
     for (std::size_t b = 0; b < sizeof(T); ++b) *out++ = static_cast<std::uint8_t>(bits >> (8 * b));
   }
@@ -114,7 +114,7 @@ std::uint32_t get_u32(const std::uint8_t* p) {
 }
 
 std::size_t payload_size() {
-  static SensingTables scratch;  // layout only; never read
+  static const SensingTables scratch{};  // layout only; its values are never read
   SizeCounter counter;
   visit_fields(scratch, counter);
   return counter.bytes;
@@ -181,7 +181,8 @@ TablesCheck check_tables(const SensingTables& t) {
   if (t.detect_consecutive < 1) return bad("detect_consecutive");
   if (t.baseline_readings < 1) return bad("baseline_readings");
   if (t.completion_readings < 1) return bad("completion_readings");
-  if (!finite_in(t.smoothing_readings, 1.0f, 10000.0f)) return bad("smoothing_readings");
+  // Two lines of W and W/2 readings, each needing a few before it is read.
+  if (!finite_in(t.smoothing_readings, 8.0f, 10000.0f)) return bad("smoothing_readings");
   if (!finite_in(t.tip_x_mm, -1e4f, 1e4f)) return bad("tip_x_mm");
   if (!finite_in(t.tip_y_mm, 1.0f, 1e4f)) return bad("tip_y_mm");
   if (t.node_count < 1 || t.node_count > kMaxContactNodes) return bad("node_count");
@@ -192,8 +193,10 @@ TablesCheck check_tables(const SensingTables& t) {
     if (!finite_in(n.s_mm, 0.0f, 1e4f) || (i > 0 && !(n.s_mm > t.nodes[i - 1].s_mm)))
       return bad("nodes.s_mm", i);
     if (!finite_in(n.distance_to_tip_mm, 0.0f, 1e4f)) return bad("nodes.distance_to_tip_mm", i);
-    if (!finite_in(n.k_i9_n_per_mm, 0.0f, 1e6f)) return bad("nodes.k_i9_n_per_mm", i);
-    if (!finite_in(n.rope_mm_per_n, -1e3f, 1e3f)) return bad("nodes.rope_mm_per_n", i);
+    if (!finite_in(n.k_i9_n_per_mm, 1e-6f, 1e6f)) return bad("nodes.k_i9_n_per_mm", i);
+    // The paper's method divides by c_L: a node the rope cannot see is refused.
+    if (!finite_in(n.rope_mm_per_n, -1e3f, 1e3f) || std::fabs(n.rope_mm_per_n) < 1e-4f)
+      return bad("nodes.rope_mm_per_n", i);
     if (!finite_in(n.tip_dx_mm_per_n, -1e3f, 1e3f)) return bad("nodes.tip_dx_mm_per_n", i);
     if (!finite_in(n.tip_dy_mm_per_n, -1e3f, 1e3f)) return bad("nodes.tip_dy_mm_per_n", i);
     if (!finite_in(n.tip_rotation_rad_per_n, -10.0f, 10.0f))
@@ -236,15 +239,15 @@ TablesStatus serialize_tables(const SensingTables& tables, std::uint8_t* out, st
   std::memcpy(out, kMagic, 4);
   put_u16(out + 4, kTablesFormatVersion);
   put_u32(out + 6, static_cast<std::uint32_t>(payload_size()));
-  SensingTables copy = tables;  // the visitor takes non-const references
   Writer w{out + kTablesHeaderBytes};
-  visit_fields(copy, w);
+  visit_fields(tables, w);
   put_u32(out + total - 4, crc32(out, total - 4));
   if (written != nullptr) *written = total;
   return TablesStatus::kOk;
 }
 
-TablesCheck parse_tables(const std::uint8_t* blob, std::size_t size, SensingTables* out) {
+TablesCheck parse_tables(const std::uint8_t* blob, std::size_t size, SensingTables* staging,
+                         SensingTables* out) {
   if (size < kTablesHeaderBytes + 4) return {TablesStatus::kTooShort, "blob", -1};
   if (std::memcmp(blob, kMagic, 4) != 0) return {TablesStatus::kBadMagic, "magic", -1};
   if (get_u16(blob + 4) != kTablesFormatVersion) return {TablesStatus::kBadVersion, "version", -1};
@@ -254,13 +257,17 @@ TablesCheck parse_tables(const std::uint8_t* blob, std::size_t size, SensingTabl
   if (size < total) return {TablesStatus::kTooShort, "blob", -1};
   if (crc32(blob, total - 4) != get_u32(blob + total - 4))
     return {TablesStatus::kBadCrc, "crc", -1};
-  SensingTables parsed;
   Reader r{blob + kTablesHeaderBytes};
-  visit_fields(parsed, r);
-  const TablesCheck check = check_tables(parsed);
+  visit_fields(*staging, r);
+  const TablesCheck check = check_tables(*staging);
   if (check.status != TablesStatus::kOk) return check;
-  *out = parsed;
+  if (out != staging) *out = *staging;
   return {};
+}
+
+TablesCheck parse_tables(const std::uint8_t* blob, std::size_t size, SensingTables* out) {
+  SensingTables staging;
+  return parse_tables(blob, size, &staging, out);
 }
 
 }  // namespace ropegrip::sensing

@@ -169,6 +169,8 @@ TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
       {"experiment --final-force-n 0", "--final-force-n"},
       {"experiment --out /proc/ropegrip-no", "--out /proc/ropegrip-no: cannot create"},
       {"tables --table-diameter-mm 0", "--table-diameter-mm"},
+      {"experiment --diameters-mm 90,90.02", "--diameters-mm: 90.020000 repeats"},
+      {"experiment --nodes 13,13", "--nodes: node 13 repeats"},
       {"", "A subcommand is required"},
   };
   for (const Case& c : cases) {

@@ -219,5 +219,99 @@ TEST(FingerSensing, ReleaseEndsTheContact) {
   EXPECT_EQ(f.readout().moment, GraspMoment::kApproach);
 }
 
+// Review findings (each once produced NaN, a flapping contact or a latched
+// false location).
+TEST(FingerSensing, ALevelNoNeighbouringPairReachesKeepsTheLastFit) {
+  SensingTables t = synthetic_tables();
+  t.column_levels[1] = 3;  // the middle column ends early: no pair has level 4
+  ASSERT_EQ(check_tables(t).status, TablesStatus::kOk);
+  const StreamRun r = feed(t, Stream{}, 1500);
+  for (const FingerReadout& o : r.readouts) {
+    ASSERT_TRUE(std::isfinite(o.model.force_n));
+    ASSERT_TRUE(std::isfinite(o.model.position_s_mm));
+    ASSERT_TRUE(std::isfinite(o.model.confidence));
+  }
+  EXPECT_TRUE(r.readouts.back().contact);
+}
+
+TEST(FingerSensing, ADepartureAgainstTheRopeSignIsNoContactAndDoesNotFlap) {
+  const SensingTables t = synthetic_tables();
+  DriveTracker drive;
+  FingerSensing f;
+  int starts = 0;
+  bool was = false;
+  for (int k = 0; k < 800; ++k) {
+    drive.update(t, k < 200 ? 0 : 4 * (k - 200));
+    const std::uint16_t code = k < 350 ? 2048 : 2038;  // −10 counts: an offset step
+    f.update(t, drive, code, static_cast<std::uint32_t>(k) * 1000u);
+    starts += (f.readout().contact && !was) ? 1 : 0;
+    was = f.readout().contact;
+  }
+  EXPECT_EQ(starts, 0);
+}
+
+TEST(FingerSensing, CodesBeyondTheAdcRangeAreReducedModuloIt) {
+  const SensingTables t = synthetic_tables();
+  DriveTracker drive;
+  FingerSensing a, b;
+  for (int k = 0; k < 600; ++k) {
+    drive.update(t, k < 200 ? 0 : 4 * (k - 200));
+    const std::uint16_t code = static_cast<std::uint16_t>(100 + (k > 400 ? (k - 400) / 4 : 0));
+    a.update(t, drive, code, static_cast<std::uint32_t>(k) * 1000u);
+    b.update(t, drive, static_cast<std::uint16_t>(code + 4096 * 3),
+             static_cast<std::uint32_t>(k) * 1000u);
+  }
+  EXPECT_FLOAT_EQ(a.readout().rope_counts, b.readout().rope_counts);
+  EXPECT_FLOAT_EQ(a.readout().model.force_n, b.readout().model.force_n);
+}
+
+TEST(FingerSensing, OneSpikeInContactDoesNotMoveTheLocation) {
+  const SensingTables t = synthetic_tables();
+  Stream s;
+  s.noise = 0.0f;
+  const StreamRun clean = feed(t, s, 1300);
+  // The same stream with one reading 1500 counts off, mid-rise.
+  std::mt19937 rng(s.seed);
+  DriveTracker drive;
+  FingerSensing f;
+  std::int32_t microsteps = 0;
+  for (int k = 0; k < 1300; ++k) {
+    if (k >= s.still) microsteps += s.steps_per_tick;
+    drive.update(t, microsteps);
+    const float turn = drive.finger_angle_rad() - s.contact_rad;
+    float code = std::round(s.offset + (turn > 0.0f ? s.slope * turn : 0.0f));
+    if (k == 880) code += 1500.0f;
+    f.update(t, drive, static_cast<std::uint16_t>(code), static_cast<std::uint32_t>(k) * 1000u);
+  }
+  EXPECT_NEAR(f.readout().model.first_contact_s_mm, clean.readouts.back().model.first_contact_s_mm,
+              0.05f);
+  EXPECT_NEAR(f.readout().model.force_n, clean.readouts.back().model.force_n,
+              0.01f * clean.readouts.back().model.force_n);
+}
+
+TEST(FingerSensing, PastTheTableTheForceGrowsStraightAndIsFlagged) {
+  const SensingTables t = synthetic_tables();
+  Stream s;
+  s.noise = 0.0f;
+  s.slope = kSlope[2];
+  const StreamRun r = feed(t, s, 3000);  // far past the top level
+  const FingerReadout& end = r.readouts.back();
+  ASSERT_GT(end.rope_counts, 2.0f * t.level_counts[t.level_count - 1]);
+  EXPECT_NE(end.model.flags & kFlagBeyondTable, 0);
+  // Linear columns: straight extrapolation is exact here.
+  EXPECT_NEAR(end.model.force_n, end.rope_counts / kCountsPerN[2], 0.03f * end.model.force_n);
+}
+
+TEST(FingerSensing, WhilePendingThePositionIsTheNearestColumns) {
+  SensingTables t = synthetic_tables();
+  t.nodes[t.prior_node_index].s_mm = 30.0f;  // halfway between columns at 20 and 40 mm
+  const StreamRun r = feed(t, Stream{}, 1500);
+  const int detected = first_contact(r);
+  ASSERT_GT(detected, 0);
+  const FingerReadout& o = r.readouts[static_cast<size_t>(detected)];
+  ASSERT_NE(o.model.flags & kFlagLocationPending, 0);
+  EXPECT_GT(o.model.position_s_mm, 15.0f);
+}
+
 }  // namespace
 }  // namespace ropegrip::sensing

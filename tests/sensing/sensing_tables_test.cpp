@@ -64,7 +64,8 @@ TEST(SensingTables, BlobRoundTripsBitExactly) {
   const std::vector<std::uint8_t> blob = tables_blob(t);
   EXPECT_EQ(blob.size(), tables_blob_size());
   SensingTables parsed;
-  const TablesCheck c = parse_tables(blob.data(), blob.size(), &parsed);
+  SensingTables staging;
+  const TablesCheck c = parse_tables(blob.data(), blob.size(), &staging, &parsed);
   ASSERT_EQ(c.status, TablesStatus::kOk) << c.field;
   EXPECT_EQ(tables_blob(parsed), blob);
   EXPECT_EQ(std::memcmp(&parsed.force, &t.force, sizeof t.force), 0);
@@ -120,6 +121,14 @@ TEST(SensingTables, AValidCrcOverInconsistentValuesIsRefusedByField) {
   c = check_tables(t);
   EXPECT_STREQ(c.field, "counts_per_rope_mm");
   t = blob_tables();
+  t.nodes[1].rope_mm_per_n = 0.0f;  // the paper's method divides by it
+  c = check_tables(t);
+  EXPECT_STREQ(c.field, "nodes.rope_mm_per_n");
+  EXPECT_EQ(c.index, 1);
+  t = blob_tables();
+  t.smoothing_readings = 3.0f;  // the W/2 line would never be read
+  EXPECT_STREQ(check_tables(t).field, "smoothing_readings");
+  t = blob_tables();
   t.column_count = kMaxColumns + 1;
   EXPECT_STREQ(check_tables(t).field, "column_count");
 }
@@ -147,6 +156,17 @@ TEST(SensingTables, GeneratorOptionsOutOfRangeAreNamed) {
   o = TableOptions{};
   o.table_diameter_mm = -3.0;
   EXPECT_THROW(build_sensing_tables(c, o), std::invalid_argument);
+  o = TableOptions{};
+  o.smoothing_readings = 2.0f;
+  EXPECT_THROW(build_sensing_tables(c, o), std::invalid_argument);
+  model::GripperConfig wide = c;
+  wide.sensor.adc_bits = 16;
+  try {
+    build_sensing_tables(wide, TableOptions{});
+    FAIL() << "expected invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("sensor.adc_bits = 16"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -121,12 +121,14 @@ class FingerSensing {
   // weighted mean where the rope cannot yet tell the location apart.
   static constexpr int kHypotheses = 4;
   std::uint8_t hypotheses_ = 0;
+  std::uint8_t fit_levels_ = 0;  // levels the fitted pair of columns reaches
   float hyp_column_[kHypotheses] = {};
   float hyp_weight_[kHypotheses] = {};
   float sigma_s_mm_ = 0.0f;
   float fit_chi_ = 0.0f;
   bool fitted_ = false;
   std::uint8_t paper_node_ = 0;  // index into tables.nodes
+  std::uint8_t outliers_ = 0;    // readings in a row rejected by the glitch gate
 };
 
 class GripperSensing {

@@ -106,7 +106,13 @@ inline constexpr std::size_t kTablesHeaderBytes = 10;
 std::size_t tables_blob_size();
 TablesStatus serialize_tables(const SensingTables& tables, std::uint8_t* out, std::size_t capacity,
                               std::size_t* written);
-// Fills *out only if the whole blob is valid; otherwise *out is untouched.
+// Decodes into the caller's *staging, checks it, and copies it to *out only
+// if the whole blob is valid; otherwise *out is untouched. On the MCU the
+// staging area is a caller-owned buffer (the tables are ~5.7 KB: too large
+// for the stack).
+TablesCheck parse_tables(const std::uint8_t* blob, std::size_t size, SensingTables* staging,
+                         SensingTables* out);
+// Host convenience: the staging copy on the stack.
 TablesCheck parse_tables(const std::uint8_t* blob, std::size_t size, SensingTables* out);
 
 // CRC-32 (IEEE 802.3, reflected, as zlib); `crc` chains calls, start with 0.

@@ -104,11 +104,13 @@ bool crossing(const std::vector<ResponseSample>& samples, size_t first, int sign
   return false;
 }
 
-std::int16_t to_fixed(double value, float scale, const char* what) {
+std::int16_t to_fixed(double value, float scale, const char* what, size_t column, int level) {
   const double q = std::round(value / scale);
   if (!(q >= -32767.0 && q <= 32767.0)) {
-    throw std::runtime_error(std::string("sensing table: ") + what + " " + std::to_string(value) +
-                             " does not fit the table's 16-bit range");
+    throw std::runtime_error(
+        std::string("sensing table: ") + what + " " + std::to_string(value) + " at column " +
+        std::to_string(column) + ", level " + std::to_string(level) +
+        ": expected |value| <= " + std::to_string(32767.0 * scale) + " (the table's 16-bit range)");
   }
   return static_cast<std::int16_t>(q);
 }
@@ -126,6 +128,14 @@ SensingTables build_sensing_tables(const model::GripperConfig& config,
   if (options.levels < 3 || options.levels > kMaxLevels)
     throw std::invalid_argument("table levels " + std::to_string(options.levels) +
                                 ": expected 3 to " + std::to_string(kMaxLevels));
+  if (!(options.smoothing_readings >= 8.0f && options.smoothing_readings <= 10000.0f))
+    throw std::invalid_argument("table smoothing " + std::to_string(options.smoothing_readings) +
+                                " readings: expected 8 to 10000");
+  if (config.sensor.adc_bits > 15) {
+    // The MCU's codes are 16-bit words and the code difference must wrap.
+    throw std::invalid_argument("sensor.adc_bits = " + std::to_string(config.sensor.adc_bits) +
+                                ": the sensing tables support angle sensors of 6 to 15 bits");
+  }
   if (!(options.max_force_factor >= 1.0 && options.max_force_factor <= 4.0))
     throw std::invalid_argument("table max force factor " +
                                 std::to_string(options.max_force_factor) + ": expected 1 to 4");
@@ -288,9 +298,10 @@ SensingTables build_sensing_tables(const model::GripperConfig& config,
       if (!crossing(r.samples, at, sign, t.level_counts[k], &at, &c)) break;
       if (k > 0 && !(c.force_n > last_force)) break;  // non-monotone: the column ends
       last_force = c.force_n;
-      t.rotation[j][k] = to_fixed(c.angle_rad - contact_angle, kRotationScale, "rotation (rad)");
-      t.force[j][k] = to_fixed(c.force_n, kForceScale, "force (N)");
-      t.position[j][k] = to_fixed(c.position_s_mm, kPositionScale, "position (mm)");
+      t.rotation[j][k] =
+          to_fixed(c.angle_rad - contact_angle, kRotationScale, "rotation (rad)", j, k);
+      t.force[j][k] = to_fixed(c.force_n, kForceScale, "force (N)", j, k);
+      t.position[j][k] = to_fixed(c.position_s_mm, kPositionScale, "position (mm)", j, k);
       if (k > 0 && t.rotation[j][k] <= t.rotation[j][k - 1]) break;
     }
     t.column_levels[j] = static_cast<std::uint8_t>(k);
