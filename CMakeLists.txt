@@ -3,6 +3,7 @@ project(ropegrip VERSION 0.1.0 LANGUAGES CXX)
 
 option(ROPEGRIP_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(ROPEGRIP_BUILD_BENCHMARKS "Build the Google Benchmark programs" OFF)
+option(ROPEGRIP_BUILD_FUZZERS "Build the libFuzzer targets (clang++ only)" OFF)
 option(ROPEGRIP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 # MCU-only: just the freestanding-friendly libraries (src/CMakeLists.txt), no
 # host dependencies, tests or benchmarks. On by default when cross-compiling.
@@ -43,4 +44,7 @@ if(ROPEGRIP_BUILD_TESTS)
 endif()
 if(ROPEGRIP_BUILD_BENCHMARKS)
   add_subdirectory(bench)
+endif()
+if(ROPEGRIP_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
 endif()

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Every test: install, build release and sanitizer trees, run ctest in both,
-# then cross-compile the MCU-portable libraries for the STM32F103.
+# cross-compile the MCU-portable libraries for the STM32F103, and fuzz the
+# protocol decoder briefly.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup-debian.sh
@@ -15,4 +16,12 @@ done
 echo "== firmware-arm-cortex-m3"
 cmake --preset firmware-arm-cortex-m3 >/dev/null
 cmake --build --preset firmware-arm-cortex-m3
+# The protocol decoder under libFuzzer for a short run (issue 5): any crash,
+# sanitizer report or bad frame it accepts fails the run.
+echo "== fuzz"
+cmake --preset fuzz >/dev/null
+cmake --build --preset fuzz
+corpus=$(mktemp -d)
+./build/fuzz/fuzz/protocol_decoder_fuzz -max_total_time=20 -print_final_stats=1 "$corpus" fuzz/corpus
+rm -rf "$corpus"
 echo "run-tests.sh: all presets passed in $(( $(date +%s) - start )) s"

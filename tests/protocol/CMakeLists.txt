@@ -1,0 +1,2 @@
+ropegrip_test(protocol_framing_test SOURCES framing_test.cpp DEPS ropegrip_protocol)
+ropegrip_test(protocol_messages_test SOURCES messages_test.cpp DEPS ropegrip_protocol)
