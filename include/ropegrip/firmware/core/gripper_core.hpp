@@ -1,0 +1,166 @@
+// The firmware core (DESIGN.md §4, issue 5 item 2): the grasp state machine
+// idle → closing → contact → holding → opening → idle, fault from any state,
+// the trapezoidal drive profile and the sensing library at the control rate
+// (1 kHz), the force-limit stop and the safe state. Portable C++17: float, no
+// heap, no exceptions, no RTTI; fixed work per tick. The serial protocol glue
+// sits on top of it (commands in, events/telemetry out).
+#pragma once
+
+#include <cstdint>
+
+#include "ropegrip/firmware/core/hal.hpp"
+#include "ropegrip/firmware/core/motion_profile.hpp"
+#include "ropegrip/sensing/finger_sensing.hpp"
+#include "ropegrip/sensing/sensing_tables.hpp"
+
+namespace ropegrip::firmware::core {
+
+// Values equal to protocol::GripperState on the wire.
+enum class State : std::uint8_t {
+  kIdle = 0,
+  kClosing = 1,
+  kContact = 2,
+  kHolding = 3,
+  kOpening = 4,
+  kFault = 5,
+};
+const char* to_string(State state);
+
+// Values equal to protocol::GraspMode.
+enum class GraspMode : std::uint8_t { kToStepTarget = 0, kToForceLimit = 1 };
+
+// Fault codes (the `code` of a kFault event).
+enum class FaultCode : std::uint16_t {
+  kNone = 0,
+  kAdcOutOfRange = 1,  // a code ≥ the tables' adc_modulus
+  kSensorStuck = 2,    // the same code for stuck_ticks ticks while the drive moved
+  kBadTables = 3,      // check_tables failed
+  kHeartbeatLost = 4,  // no host heartbeat for heartbeat_timeout_ms while not idle
+  kWatchdogReset = 5,  // the last reset came from the watchdog
+  kBadParams = 6,      // CoreParams out of range
+};
+const char* to_string(FaultCode code);
+
+// Codes of a kLimit event.
+enum class LimitCode : std::uint16_t {
+  kForceLimit = 0,  // the mean force of the fingers in contact reached the limit
+  kTravelEnd = 1,   // force-limit mode: the travel bound was reached first
+};
+
+// Values equal to protocol::EventKind.
+enum class EventKind : std::uint8_t { kContact = 0, kLimit = 1, kFault = 2 };
+inline constexpr std::uint8_t kNoFinger = 0xFF;
+
+struct Event {
+  EventKind kind = EventKind::kContact;
+  std::uint8_t finger = kNoFinger;
+  std::uint16_t code = 0;
+  std::uint32_t time_us = 0;
+};
+
+// Fixed ring of events; when full the oldest is overwritten (and counted).
+class EventRing {
+ public:
+  static constexpr int kCapacity = 16;
+  void push(const Event& e);
+  bool pop(Event* out);
+  int size() const { return count_; }
+  std::uint32_t dropped() const { return dropped_; }
+  void clear() { head_ = count_ = 0; }
+
+ private:
+  Event items_[kCapacity] = {};
+  int head_ = 0;  // oldest
+  int count_ = 0;
+  std::uint32_t dropped_ = 0;
+};
+
+struct CoreParams {
+  float control_period_s = 1e-3f;              // one tick()
+  float max_speed_steps_per_s = 8000.0f;       // microsteps/s
+  float acceleration_steps_per_s2 = 8e4f;      // microsteps/s²
+  std::int32_t max_travel_microsteps = 10800;  // closing bound (fully closed)
+  std::uint16_t stuck_ticks = 250;             // 0: stuck detection off
+  std::uint32_t heartbeat_timeout_ms = 1000;   // 0: heartbeat supervision off
+  // Closing waits until the sensing has had this many still readings since
+  // idle began (its free baseline, sensing tables' baseline_readings).
+  std::uint16_t baseline_ticks = 0;
+};
+
+enum class CommandResult : std::uint8_t { kOk = 0, kBadValue = 1, kWrongState = 2 };
+
+class GripperCore {
+ public:
+  // Neither touches the HAL until boot(); `tables` must outlive the core.
+  GripperCore(Hal& hal, const CoreParams& params);
+  // Checks the params, the tables and the watchdog flag: idle with the motor
+  // enabled, or the safe state with fault events.
+  void boot(const sensing::SensingTables& tables);
+  // One control tick: kick the watchdog, read the ADC, supervise, run the
+  // sensing and the state machine, command the drive.
+  void tick();
+
+  // Only from idle. kToStepTarget: close to target (1 … max travel) and
+  // hold. kToForceLimit: close (target ≤ 0: max travel) until the mean
+  // model-method force of the fingers in contact reaches force_limit_n.
+  // speed_steps_per_s: closing speed, 0 = params' max speed (more is refused).
+  CommandResult start_grasp(GraspMode mode, std::int32_t target_microsteps, float force_limit_n,
+                            float speed_steps_per_s = 0.0f);
+  // Closing/contact: decelerate and hold; opening: decelerate and go idle.
+  CommandResult stop();
+  // Drive back to 0 (at the params' max speed), then idle. Not from fault.
+  CommandResult open();
+  // Fault → idle if the params and tables now check out.
+  CommandResult clear_fault();
+  // Host link alive (any valid frame). Commands count as a heartbeat too.
+  void heartbeat();
+
+  bool pop_event(Event* out) { return events_.pop(out); }
+  const EventRing& events() const { return events_; }
+
+  State state() const { return state_; }
+  FaultCode fault() const { return fault_; }
+  bool motor_enabled() const { return motor_enabled_; }
+  std::int32_t position() const { return profile_.position(); }
+  const TrapezoidProfile& profile() const { return profile_; }
+  const sensing::GripperSensing& sensing() const { return sensing_; }
+  const std::uint16_t (&adc_codes() const)[kFingerCount] { return codes_; }
+  // Mean model-method force of the fingers in contact (0 if none).
+  float contact_force_n() const;
+  std::uint32_t ticks() const { return ticks_; }
+  const sensing::SensingTables* tables() const { return tables_; }
+
+ private:
+  void enter_fault(FaultCode code, std::uint8_t finger, std::uint32_t now);
+  void enter_idle();
+  void push(EventKind kind, std::uint8_t finger, std::uint16_t code, std::uint32_t now);
+  bool supervise(std::uint32_t now);  // false: entered the safe state
+  bool params_ok() const;
+
+  Hal& hal_;
+  CoreParams params_;
+  const sensing::SensingTables* tables_ = nullptr;
+  TrapezoidProfile profile_;
+  sensing::GripperSensing sensing_;
+  EventRing events_;
+
+  bool booted_ = false;
+  State state_ = State::kIdle;
+  FaultCode fault_ = FaultCode::kNone;
+  bool motor_enabled_ = false;
+  GraspMode mode_ = GraspMode::kToStepTarget;
+  std::int32_t target_ = 0;
+  float force_limit_n_ = 0.0f;
+  bool limit_reached_ = false;
+  bool stop_requested_ = false;
+  std::uint32_t ticks_ = 0;
+  std::uint32_t still_ticks_ = 0;  // sensing updates since idle began, drive still
+  std::uint32_t last_heartbeat_us_ = 0;
+  std::int32_t last_commanded_ = 0;
+  bool moved_last_tick_ = false;
+  std::uint16_t codes_[kFingerCount] = {};
+  std::uint16_t last_code_[kFingerCount] = {};
+  std::uint16_t same_ticks_[kFingerCount] = {};
+};
+
+}  // namespace ropegrip::firmware::core

@@ -1,0 +1,311 @@
+#include "ropegrip/firmware/core/gripper_core.hpp"
+
+#include <cmath>
+
+namespace ropegrip::firmware::core {
+
+const char* to_string(State state) {
+  switch (state) {
+    case State::kIdle:
+      return "idle";
+    case State::kClosing:
+      return "closing";
+    case State::kContact:
+      return "contact";
+    case State::kHolding:
+      return "holding";
+    case State::kOpening:
+      return "opening";
+    case State::kFault:
+      return "fault";
+  }
+  return "?";
+}
+
+const char* to_string(FaultCode code) {
+  switch (code) {
+    case FaultCode::kNone:
+      return "none";
+    case FaultCode::kAdcOutOfRange:
+      return "adc out of range";
+    case FaultCode::kSensorStuck:
+      return "sensor stuck";
+    case FaultCode::kBadTables:
+      return "bad tables";
+    case FaultCode::kHeartbeatLost:
+      return "heartbeat lost";
+    case FaultCode::kWatchdogReset:
+      return "watchdog reset";
+    case FaultCode::kBadParams:
+      return "bad params";
+  }
+  return "?";
+}
+
+void EventRing::push(const Event& e) {
+  if (count_ == kCapacity) {
+    head_ = (head_ + 1) % kCapacity;
+    --count_;
+    ++dropped_;
+  }
+  items_[(head_ + count_) % kCapacity] = e;
+  ++count_;
+}
+
+bool EventRing::pop(Event* out) {
+  if (count_ == 0) return false;
+  *out = items_[head_];
+  head_ = (head_ + 1) % kCapacity;
+  --count_;
+  return true;
+}
+
+GripperCore::GripperCore(Hal& hal, const CoreParams& params) : hal_(hal), params_(params) {}
+
+bool GripperCore::params_ok() const {
+  return params_.max_travel_microsteps > 0 && std::isfinite(params_.control_period_s) &&
+         params_.control_period_s > 0.0f && std::isfinite(params_.max_speed_steps_per_s) &&
+         params_.max_speed_steps_per_s > 0.0f && std::isfinite(params_.acceleration_steps_per_s2) &&
+         params_.acceleration_steps_per_s2 > 0.0f;
+}
+
+void GripperCore::push(EventKind kind, std::uint8_t finger, std::uint16_t code, std::uint32_t now) {
+  Event e;
+  e.kind = kind;
+  e.finger = finger;
+  e.code = code;
+  e.time_us = now;
+  events_.push(e);
+}
+
+void GripperCore::boot(const sensing::SensingTables& tables) {
+  tables_ = &tables;
+  booted_ = true;
+  const std::uint32_t now = hal_.now_us();
+  last_heartbeat_us_ = now;
+  profile_.reset(0);
+  last_commanded_ = 0;
+  FaultCode first = FaultCode::kNone;
+  const auto report = [&](FaultCode code) {
+    if (first == FaultCode::kNone) first = code;
+    push(EventKind::kFault, kNoFinger, static_cast<std::uint16_t>(code), now);
+  };
+  if (hal_.watchdog_reset_at_boot()) report(FaultCode::kWatchdogReset);
+  if (!params_ok() ||
+      !profile_.configure(params_.max_speed_steps_per_s, params_.acceleration_steps_per_s2,
+                          params_.control_period_s))
+    report(FaultCode::kBadParams);
+  if (sensing::check_tables(tables).status != sensing::TablesStatus::kOk)
+    report(FaultCode::kBadTables);
+  if (first != FaultCode::kNone) {
+    hal_.set_motor_enabled(false);
+    motor_enabled_ = false;
+    state_ = State::kFault;
+    fault_ = first;
+    return;
+  }
+  enter_idle();
+  hal_.set_motor_enabled(true);
+  motor_enabled_ = true;
+}
+
+void GripperCore::enter_idle() {
+  state_ = State::kIdle;
+  fault_ = FaultCode::kNone;
+  stop_requested_ = false;
+  limit_reached_ = false;
+  sensing_.reset();  // the next baseline is taken while idle
+  still_ticks_ = 0;
+  profile_.reset(profile_.position());
+  for (int i = 0; i < kFingerCount; ++i) same_ticks_[i] = 0;
+}
+
+void GripperCore::enter_fault(FaultCode code, std::uint8_t finger, std::uint32_t now) {
+  // Safe state first: driver off, no further position commands.
+  hal_.set_motor_enabled(false);
+  motor_enabled_ = false;
+  profile_.halt();
+  state_ = State::kFault;
+  fault_ = code;
+  push(EventKind::kFault, finger, static_cast<std::uint16_t>(code), now);
+}
+
+void GripperCore::heartbeat() {
+  if (booted_) last_heartbeat_us_ = hal_.now_us();
+}
+
+float GripperCore::contact_force_n() const {
+  float sum = 0.0f;
+  int n = 0;
+  for (int i = 0; i < kFingerCount; ++i) {
+    const sensing::FingerReadout& r = sensing_.finger(i);
+    if (r.contact) {
+      sum += r.model.force_n;
+      ++n;
+    }
+  }
+  return n > 0 ? sum / static_cast<float>(n) : 0.0f;
+}
+
+bool GripperCore::supervise(std::uint32_t now) {
+  for (int i = 0; i < kFingerCount; ++i) {
+    if (codes_[i] >= tables_->adc_modulus) {
+      enter_fault(FaultCode::kAdcOutOfRange, static_cast<std::uint8_t>(i), now);
+      return false;
+    }
+  }
+  if (params_.stuck_ticks > 0) {
+    for (int i = 0; i < kFingerCount; ++i) {
+      if (codes_[i] != last_code_[i]) {
+        same_ticks_[i] = 0;
+      } else if (moved_last_tick_ && same_ticks_[i] < 0xFFFF) {
+        ++same_ticks_[i];
+      }
+      last_code_[i] = codes_[i];
+      if (same_ticks_[i] >= params_.stuck_ticks) {
+        enter_fault(FaultCode::kSensorStuck, static_cast<std::uint8_t>(i), now);
+        return false;
+      }
+    }
+  }
+  if (params_.heartbeat_timeout_ms > 0 && state_ != State::kIdle &&
+      now - last_heartbeat_us_ > params_.heartbeat_timeout_ms * 1000u) {
+    enter_fault(FaultCode::kHeartbeatLost, kNoFinger, now);
+    return false;
+  }
+  return true;
+}
+
+void GripperCore::tick() {
+  if (!booted_) return;
+  hal_.kick_watchdog();
+  ++ticks_;
+  if (state_ == State::kFault) {
+    if (motor_enabled_) {
+      hal_.set_motor_enabled(false);
+      motor_enabled_ = false;
+    }
+    return;
+  }
+  const std::uint32_t now = hal_.now_us();
+  hal_.read_adc(codes_);
+  if (!supervise(now)) return;
+
+  // Sensing on the position the drive reached during the last tick.
+  const std::int32_t here = profile_.position();
+  sensing_.update(*tables_, here, codes_, now);
+  if (!sensing_.drive().has_moved()) ++still_ticks_;
+
+  std::int32_t goal = here;
+  switch (state_) {
+    case State::kIdle:
+    case State::kHolding:
+    case State::kFault:
+      break;
+    case State::kClosing:
+    case State::kContact: {
+      if (state_ == State::kClosing) {
+        for (int i = 0; i < kFingerCount; ++i) {
+          if (sensing_.finger(i).contact) {
+            state_ = State::kContact;
+            push(EventKind::kContact, static_cast<std::uint8_t>(i), 0, now);
+            break;
+          }
+        }
+      }
+      if (mode_ == GraspMode::kToForceLimit && !limit_reached_ && state_ == State::kContact &&
+          contact_force_n() >= force_limit_n_) {
+        limit_reached_ = true;
+        profile_.stop_soon();
+        push(EventKind::kLimit, kNoFinger, static_cast<std::uint16_t>(LimitCode::kForceLimit), now);
+      }
+      const bool arrived = here == target_ && profile_.still();
+      if ((profile_.stopping() && profile_.still()) || arrived) {
+        if (arrived && mode_ == GraspMode::kToForceLimit && !limit_reached_)
+          push(EventKind::kLimit, kNoFinger, static_cast<std::uint16_t>(LimitCode::kTravelEnd),
+               now);
+        state_ = State::kHolding;
+        profile_.reset(here);
+        break;
+      }
+      if (still_ticks_ >= params_.baseline_ticks || sensing_.drive().has_moved())
+        goal = profile_.advance(target_);
+      break;
+    }
+    case State::kOpening:
+      if ((profile_.stopping() && profile_.still()) || (here == 0 && profile_.still())) {
+        enter_idle();
+        break;
+      }
+      goal = profile_.advance(0);
+      break;
+  }
+  moved_last_tick_ = goal != last_commanded_;
+  last_commanded_ = goal;
+  hal_.command_position(goal);
+}
+
+CommandResult GripperCore::start_grasp(GraspMode mode, std::int32_t target_microsteps,
+                                       float force_limit_n, float speed_steps_per_s) {
+  if (!booted_ || state_ != State::kIdle) return CommandResult::kWrongState;
+  if (mode == GraspMode::kToForceLimit) {
+    if (!std::isfinite(force_limit_n) || force_limit_n <= 0.0f) return CommandResult::kBadValue;
+    if (target_microsteps <= 0) target_microsteps = params_.max_travel_microsteps;
+  } else if (mode != GraspMode::kToStepTarget) {
+    return CommandResult::kBadValue;
+  }
+  if (target_microsteps <= profile_.position() || target_microsteps > params_.max_travel_microsteps)
+    return CommandResult::kBadValue;
+  if (!std::isfinite(speed_steps_per_s) || speed_steps_per_s < 0.0f ||
+      speed_steps_per_s > params_.max_speed_steps_per_s)
+    return CommandResult::kBadValue;
+  profile_.configure(speed_steps_per_s > 0.0f ? speed_steps_per_s : params_.max_speed_steps_per_s,
+                     params_.acceleration_steps_per_s2, params_.control_period_s);
+  mode_ = mode;
+  target_ = target_microsteps;
+  force_limit_n_ = force_limit_n;
+  limit_reached_ = false;
+  stop_requested_ = false;
+  profile_.resume();
+  state_ = State::kClosing;
+  heartbeat();
+  return CommandResult::kOk;
+}
+
+CommandResult GripperCore::stop() {
+  if (!booted_) return CommandResult::kWrongState;
+  if (state_ == State::kClosing || state_ == State::kContact || state_ == State::kOpening) {
+    stop_requested_ = true;
+    profile_.stop_soon();
+  }
+  heartbeat();
+  return CommandResult::kOk;
+}
+
+CommandResult GripperCore::open() {
+  if (!booted_ || state_ == State::kFault) return CommandResult::kWrongState;
+  if (state_ != State::kOpening) {
+    state_ = State::kOpening;
+    stop_requested_ = false;
+    profile_.configure(params_.max_speed_steps_per_s, params_.acceleration_steps_per_s2,
+                       params_.control_period_s);
+    profile_.resume();  // keeps the speed: a closing drive decelerates and reverses
+  }
+  heartbeat();
+  return CommandResult::kOk;
+}
+
+CommandResult GripperCore::clear_fault() {
+  if (!booted_ || state_ != State::kFault) return CommandResult::kWrongState;
+  if (!params_ok() || sensing::check_tables(*tables_).status != sensing::TablesStatus::kOk)
+    return CommandResult::kWrongState;
+  enter_idle();
+  last_commanded_ = profile_.position();
+  moved_last_tick_ = false;
+  heartbeat();
+  hal_.set_motor_enabled(true);
+  motor_enabled_ = true;
+  return CommandResult::kOk;
+}
+
+}  // namespace ropegrip::firmware::core
