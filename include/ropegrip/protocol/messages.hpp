@@ -38,7 +38,7 @@ struct Hello {
 
 enum class GraspMode : std::uint8_t {
   kToStepTarget = 0,  // close to target_microsteps, then hold
-  kToForceLimit = 1,  // close until a finger's force reaches force_limit_n, then hold
+  kToForceLimit = 1,  // close until the mean force of the fingers in contact reaches the limit
 };
 
 struct StartGrasp {
