@@ -1,5 +1,6 @@
 #include "ropegrip/protocol/framing.hpp"
 
+#include "ropegrip/common/little_endian.hpp"
 #include "ropegrip/sensing/sensing_tables.hpp"  // crc32: one CRC-32 for tables and frames
 
 namespace ropegrip::protocol {
@@ -8,14 +9,8 @@ namespace {
 constexpr std::uint8_t kDelimiter = 0x00;
 constexpr std::uint8_t kMaxCode = 0xFF;  // a block of 254 data bytes, no implied zero
 
-std::uint16_t get_u16(const std::uint8_t* p) {
-  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
-}
-std::uint32_t get_u32(const std::uint8_t* p) {
-  std::uint32_t v = 0;
-  for (int b = 0; b < 4; ++b) v |= static_cast<std::uint32_t>(p[b]) << (8 * b);
-  return v;
-}
+using little_endian::get_u16;
+using little_endian::get_u32;
 
 }  // namespace
 
@@ -97,7 +92,7 @@ void FrameWriter::emit_raw(std::uint8_t byte) {
 void FrameWriter::close_block() {
   if (code_index_ < capacity_) out_[code_index_] = code_;
   code_index_ = size_;
-  emit_raw(kDelimiter);  // placeholder for the next code byte
+  emit_raw(kDelimiter);  // reserves the next block's code byte, set when the block closes
   code_ = 1;
 }
 

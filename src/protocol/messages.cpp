@@ -1,7 +1,8 @@
 #include "ropegrip/protocol/messages.hpp"
 
 #include <cstring>
-#include <type_traits>
+
+#include "ropegrip/common/little_endian.hpp"
 
 namespace ropegrip::protocol {
 namespace {
@@ -100,60 +101,11 @@ void visit_const(const Message& m, V& v) {
   visit(const_cast<Message&>(m), v);
 }
 
-template <class T>
-using Bits = std::conditional_t<sizeof(T) == 4, std::uint32_t,
-                                std::conditional_t<sizeof(T) == 2, std::uint16_t, std::uint8_t>>;
-
-template <class T>
-std::uint32_t to_bits(T value) {
-  Bits<T> bits = 0;
-  static_assert(sizeof bits == sizeof value);
-  std::memcpy(&bits, &value, sizeof value);  // float, enum and signed alike, no UB
-  return bits;
-}
-
-template <class T>
-T from_bits(std::uint32_t raw) {
-  const auto bits = static_cast<Bits<T>>(raw);
-  T value;
-  std::memcpy(&value, &bits, sizeof value);
-  return value;
-}
-
-struct SizeCounter {
-  std::size_t bytes = 0;
-  template <class T>
-  void operator()(const T&) {
-    bytes += sizeof(T);
-  }
-};
-
-template <class Sink>
-struct Writer {
-  Sink& sink;
-  template <class T>
-  void operator()(const T& value) {
-    const std::uint32_t bits = to_bits(value);
-    for (std::size_t b = 0; b < sizeof(T); ++b)
-      sink.put(static_cast<std::uint8_t>(bits >> (8 * b)));
-  }
-};
-
-struct BufferSink {
-  std::uint8_t* out;
-  void put(std::uint8_t byte) { *out++ = byte; }
-};
-
-struct Reader {
-  const std::uint8_t* in;
-  template <class T>
-  void operator()(T& value) {
-    std::uint32_t bits = 0;
-    for (std::size_t b = 0; b < sizeof(T); ++b)
-      bits |= static_cast<std::uint32_t>(*in++) << (8 * b);
-    value = from_bits<T>(bits);
-  }
-};
+using little_endian::BufferSink;
+using little_endian::Reader;
+using little_endian::SizeCounter;
+using little_endian::to_bits;
+using little_endian::Writer;
 
 // NaN and ±inf have all exponent bits set; nothing downstream expects them.
 bool finite(float value) {

@@ -2,7 +2,8 @@
 
 #include <cmath>
 #include <cstring>
-#include <type_traits>
+
+#include "ropegrip/common/little_endian.hpp"
 
 namespace ropegrip::sensing {
 namespace {
@@ -54,64 +55,14 @@ void visit_fields(Tables& t, Visitor& v) {
     for (auto& x : row) v(x);
 }
 
-struct SizeCounter {
-  std::size_t bytes = 0;
-  template <class T>
-  void operator()(const T&) {
-    bytes += sizeof(T);
-  }
-};
-
-template <class T>
-std::uint32_t to_bits(T value) {
-  if constexpr (sizeof(T) == 4) {
-    std::uint32_t bits = 0;
-    std::memcpy(&bits, &value, 4);
-    return bits;
-  } else {
-    return static_cast<std::uint32_t>(static_cast<std::make_unsigned_t<T>>(value));
-  }
-}
-
-struct Writer {
-  std::uint8_t* out;
-  template <class T>
-  void operator()(const T& value) {
-    const std::uint32_t bits = to_bits(value);
-    for (std::size_t b = 0; b < sizeof(T); ++b) *out++ = static_cast<std::uint8_t>(bits >> (8 * b));
-  }
-};
-
-struct Reader {
-  const std::uint8_t* in;
-  template <class T>
-  void operator()(T& value) {
-    std::uint32_t bits = 0;
-    for (std::size_t b = 0; b < sizeof(T); ++b)
-      bits |= static_cast<std::uint32_t>(*in++) << (8 * b);
-    if constexpr (sizeof(T) == 4) {
-      std::memcpy(&value, &bits, 4);
-    } else {
-      value = static_cast<T>(static_cast<std::make_unsigned_t<T>>(bits));
-    }
-  }
-};
-
-void put_u16(std::uint8_t* p, std::uint16_t v) {
-  p[0] = static_cast<std::uint8_t>(v);
-  p[1] = static_cast<std::uint8_t>(v >> 8);
-}
-void put_u32(std::uint8_t* p, std::uint32_t v) {
-  for (int b = 0; b < 4; ++b) p[b] = static_cast<std::uint8_t>(v >> (8 * b));
-}
-std::uint16_t get_u16(const std::uint8_t* p) {
-  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
-}
-std::uint32_t get_u32(const std::uint8_t* p) {
-  std::uint32_t v = 0;
-  for (int b = 0; b < 4; ++b) v |= static_cast<std::uint32_t>(p[b]) << (8 * b);
-  return v;
-}
+using little_endian::BufferSink;
+using little_endian::get_u16;
+using little_endian::get_u32;
+using little_endian::put_u16;
+using little_endian::put_u32;
+using little_endian::Reader;
+using little_endian::SizeCounter;
+using little_endian::Writer;
 
 std::size_t payload_size() {
   static const SensingTables scratch{};  // layout only; its values are never read
@@ -239,7 +190,8 @@ TablesStatus serialize_tables(const SensingTables& tables, std::uint8_t* out, st
   std::memcpy(out, kMagic, 4);
   put_u16(out + 4, kTablesFormatVersion);
   put_u32(out + 6, static_cast<std::uint32_t>(payload_size()));
-  Writer w{out + kTablesHeaderBytes};
+  BufferSink sink{out + kTablesHeaderBytes};
+  Writer<BufferSink> w{sink};
   visit_fields(tables, w);
   put_u32(out + total - 4, crc32(out, total - 4));
   if (written != nullptr) *written = total;
