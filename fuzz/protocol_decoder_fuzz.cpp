@@ -74,6 +74,10 @@ void check_frame(const Frame& frame) {
       return check_message_frame<HilSensorSample>(frame);
     case MessageType::kHilStepPosition:
       return check_message_frame<HilStepPosition>(frame);
+    case MessageType::kClearFault:
+      return check_message_frame<ClearFault>(frame);
+    case MessageType::kPlantTruth:
+      return check_message_frame<PlantTruth>(frame);
   }
   require(false);  // the decoder returned a type it does not know
 }

@@ -27,6 +27,8 @@ void visit(Stop&, V&) {}
 template <class V>
 void visit(Open&, V&) {}
 template <class V>
+void visit(ClearFault&, V&) {}
+template <class V>
 void visit(GetParam& m, V& v) {
   v(m.param_id);
 }
@@ -87,11 +89,22 @@ template <class V>
 void visit(HilSensorSample& m, V& v) {
   v(m.time_us);
   for (std::uint16_t& code : m.adc_codes) v(code);
+  v(m.switches);
 }
 template <class V>
 void visit(HilStepPosition& m, V& v) {
   v(m.time_us);
   v(m.microsteps);
+}
+template <class V>
+void visit(PlantTruth& m, V& v) {
+  v(m.time_us);
+  for (FingerTruth& f : m.fingers) {
+    v(f.reference_force_n);
+    v(f.true_force_n);
+    v(f.true_position_mm);
+    v(f.in_contact);
+  }
 }
 
 // Const messages are walked read-only; visit() takes them mutable so one
@@ -136,6 +149,9 @@ Status check(const Stop&) {
 Status check(const Open&) {
   return Status::kOk;
 }
+Status check(const ClearFault&) {
+  return Status::kOk;
+}
 Status check(const GetParam&) {
   return Status::kOk;
 }
@@ -153,7 +169,7 @@ Status check(const TableCommit& m) {
   return ok_if(m.total_bytes > 0);
 }
 Status check(const Telemetry& m) {
-  if (to_bits(m.state) > to_bits(GripperState::kFault)) return Status::kBadValue;
+  if (to_bits(m.state) > to_bits(GripperState::kHoming)) return Status::kBadValue;
   for (const FingerTelemetry& f : m.fingers) {
     if (f.contact > 1 || !finite(f.position_mm) || !finite(f.force_n) || !finite(f.confidence))
       return Status::kBadValue;
@@ -170,10 +186,18 @@ Status check(const Ack&) {
 Status check(const Nack& m) {
   return ok_if(to_bits(m.reason) <= to_bits(NackReason::kBusy));
 }
-Status check(const HilSensorSample&) {
-  return Status::kOk;
+Status check(const HilSensorSample& m) {
+  return ok_if((m.switches & ~kSwitchOpenLimit) == 0);
 }
 Status check(const HilStepPosition&) {
+  return Status::kOk;
+}
+Status check(const PlantTruth& m) {
+  for (const FingerTruth& f : m.fingers) {
+    if (f.in_contact > 1 || !finite(f.reference_force_n) || !finite(f.true_force_n) ||
+        !finite(f.true_position_mm))
+      return Status::kBadValue;
+  }
   return Status::kOk;
 }
 
@@ -254,12 +278,14 @@ bool is_known_type(std::uint8_t type) {
     case MessageType::kParamValue:
     case MessageType::kTableChunk:
     case MessageType::kTableCommit:
+    case MessageType::kClearFault:
     case MessageType::kTelemetry:
     case MessageType::kEvent:
     case MessageType::kAck:
     case MessageType::kNack:
     case MessageType::kHilSensorSample:
     case MessageType::kHilStepPosition:
+    case MessageType::kPlantTruth:
       return true;
   }
   return false;
@@ -287,6 +313,8 @@ bool body_length_ok(MessageType type, std::size_t body_length) {
     }
     case MessageType::kTableCommit:
       return body_length == size_of(TableCommit{});
+    case MessageType::kClearFault:
+      return body_length == size_of(ClearFault{});
     case MessageType::kTelemetry:
       return body_length == size_of(Telemetry{});
     case MessageType::kEvent:
@@ -299,6 +327,8 @@ bool body_length_ok(MessageType type, std::size_t body_length) {
       return body_length == size_of(HilSensorSample{});
     case MessageType::kHilStepPosition:
       return body_length == size_of(HilStepPosition{});
+    case MessageType::kPlantTruth:
+      return body_length == size_of(PlantTruth{});
   }
   return false;
 }
@@ -319,12 +349,14 @@ ROPEGRIP_PROTOCOL_MESSAGE(SetParam)
 ROPEGRIP_PROTOCOL_MESSAGE(ParamValue)
 ROPEGRIP_PROTOCOL_MESSAGE(TableChunk)
 ROPEGRIP_PROTOCOL_MESSAGE(TableCommit)
+ROPEGRIP_PROTOCOL_MESSAGE(ClearFault)
 ROPEGRIP_PROTOCOL_MESSAGE(Telemetry)
 ROPEGRIP_PROTOCOL_MESSAGE(Event)
 ROPEGRIP_PROTOCOL_MESSAGE(Ack)
 ROPEGRIP_PROTOCOL_MESSAGE(Nack)
 ROPEGRIP_PROTOCOL_MESSAGE(HilSensorSample)
 ROPEGRIP_PROTOCOL_MESSAGE(HilStepPosition)
+ROPEGRIP_PROTOCOL_MESSAGE(PlantTruth)
 #undef ROPEGRIP_PROTOCOL_MESSAGE
 
 }  // namespace ropegrip::protocol

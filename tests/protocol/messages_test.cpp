@@ -7,6 +7,7 @@
 
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <tuple>
@@ -38,6 +39,15 @@ Telemetry golden_telemetry() {
   return m;
 }
 
+PlantTruth golden_truth() {
+  PlantTruth m;
+  m.time_us = 1000000;
+  m.fingers[0] = {10.25f, 10.0f, 21.5f, 1};
+  m.fingers[1] = {9.75f, 9.5f, 35.25f, 1};
+  m.fingers[2] = {0.0625f, 0.0f, 0.0f, 0};
+  return m;
+}
+
 TableChunk full_chunk() {
   TableChunk m;
   m.offset = 400;
@@ -61,8 +71,9 @@ auto all_samples() {
                          last_byte, TableCommit{5720, 0xDEADBEEFu}, golden_telemetry(),
                          Event{EventKind::kContact, 2, 0, 4294967295u},
                          Event{EventKind::kFault, kNoFinger, 0x0203, 123456}, Ack{0xFFFF},
-                         Nack{42, NackReason::kTableInvalid}, HilSensorSample{999, {0, 4095, 2048}},
-                         HilStepPosition{1000, -32000});
+                         Nack{42, NackReason::kTableInvalid},
+                         HilSensorSample{999, {0, 4095, 2048}, kSwitchOpenLimit},
+                         HilStepPosition{1000, -32000}, ClearFault{}, golden_truth());
 }
 
 template <class Message>
@@ -104,7 +115,7 @@ void expect_round_trip(const Message& m, std::uint16_t sequence) {
 TEST(Messages, EveryTypeRoundTripsThroughAFrame) {
   std::uint16_t sequence = 65530;  // across the wrap
   std::apply([&](const auto&... m) { (expect_round_trip(m, sequence++), ...); }, all_samples());
-  EXPECT_EQ(sequence, static_cast<std::uint16_t>(65530 + 18));
+  EXPECT_EQ(sequence, static_cast<std::uint16_t>(65530 + 20));
 }
 
 TEST(Messages, FieldsSurviveTheRoundTrip) {
@@ -189,7 +200,7 @@ TEST(Messages, OutOfRangeValuesAreRefusedByStatus) {
   expect_refused(grasp, 5, {0x00, 0x00, 0xC0, 0x7F});  // force limit NaN
   expect_refused(grasp, 9, {0x00, 0x00, 0x80, 0xFF});  // speed −inf
   const Telemetry t = golden_telemetry();
-  expect_refused(t, 4, {6});                                 // state
+  expect_refused(t, 4, {7});                                 // state
   expect_refused(t, 9 + 2, {2});                             // finger 0 contact
   expect_refused(t, 9 + 18 + 9, {0x00, 0x00, 0xC0, 0x7F});   // finger 1 force NaN
   expect_refused(t, 9 + 36 + 13, {0x00, 0x00, 0x80, 0x7F});  // finger 2 confidence +inf
@@ -227,6 +238,19 @@ TEST(Messages, HelloStringsAndTableRangesAreChecked) {
   EXPECT_EQ(check_message(c), Status::kBadValue);
   expect_refused(full_chunk(), 0, {0xFF, 0xFF, 0x00, 0x00});  // offset 65535 > total
   EXPECT_EQ(check_message(TableCommit{0, 1}), Status::kBadValue);
+  EXPECT_EQ(check_message(HilSensorSample{0, {1, 2, 3}, 0x02}),
+            Status::kBadValue);  // unknown switch
+  PlantTruth truth = golden_truth();
+  truth.fingers[1].in_contact = 2;
+  EXPECT_EQ(check_message(truth), Status::kBadValue);
+  truth = golden_truth();
+  truth.fingers[2].true_force_n = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(check_message(truth), Status::kBadValue);
+  Telemetry homing = golden_telemetry();
+  homing.state = GripperState::kHoming;
+  EXPECT_EQ(check_message(homing), Status::kOk);
+  homing.state = static_cast<GripperState>(7);
+  EXPECT_EQ(check_message(homing), Status::kBadValue);
 
   // The encoder refuses what the decoder would.
   StartGrasp g{static_cast<GraspMode>(9), 0, 1.0f, 1.0f};
@@ -298,7 +322,9 @@ TEST(Messages, TheBodySizesAreTheDocumentedOnes) {
   EXPECT_EQ(body_size(Event{}), 8u);
   EXPECT_EQ(body_size(Ack{}), 2u);
   EXPECT_EQ(body_size(Nack{}), 3u);
-  EXPECT_EQ(body_size(HilSensorSample{}), 10u);
+  EXPECT_EQ(body_size(HilSensorSample{}), 11u);
+  EXPECT_EQ(body_size(ClearFault{}), 0u);
+  EXPECT_EQ(body_size(PlantTruth{}), 43u);
   EXPECT_EQ(body_size(HilStepPosition{}), 8u);
   // The largest frame fits kMaxFrameBytes.
   EXPECT_LE(frame_of(full_chunk(), 0).size(), kMaxFrameBytes);

@@ -31,12 +31,14 @@ enum class MessageType : std::uint8_t {
   kParamValue = 0x07,
   kTableChunk = 0x08,
   kTableCommit = 0x09,
+  kClearFault = 0x0A,
   kTelemetry = 0x10,
   kEvent = 0x11,
   kAck = 0x12,
   kNack = 0x13,
   kHilSensorSample = 0x20,
   kHilStepPosition = 0x21,
+  kPlantTruth = 0x30,
 };
 
 enum class Status : std::uint8_t {

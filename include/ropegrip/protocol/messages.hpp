@@ -57,6 +57,11 @@ struct Open {
   static constexpr MessageType kType = MessageType::kOpen;
 };
 
+// Leave the fault state (idle) if the cause is gone; else nack wrong state.
+struct ClearFault {
+  static constexpr MessageType kType = MessageType::kClearFault;
+};
+
 // Parameter ids belong to the firmware core; the protocol only carries them.
 struct GetParam {
   static constexpr MessageType kType = MessageType::kGetParam;
@@ -100,6 +105,7 @@ enum class GripperState : std::uint8_t {
   kHolding = 3,
   kOpening = 4,
   kFault = 5,
+  kHoming = 6,  // driving open to the limit switch to find position 0
 };
 
 struct FingerTelemetry {
@@ -159,16 +165,35 @@ struct Nack {
 
 // Hardware-in-the-loop pair of the QEMU run: the plant on the host sends
 // sensor samples in, the firmware sends its step position out.
+inline constexpr std::uint8_t kSwitchOpenLimit = 1u << 0;  // open-limit switch closed
+
 struct HilSensorSample {
   static constexpr MessageType kType = MessageType::kHilSensorSample;
   std::uint32_t time_us = 0;
   std::array<std::uint16_t, kFingerCount> adc_codes = {};
+  std::uint8_t switches = 0;  // kSwitch* bits; others must be 0
 };
 
 struct HilStepPosition {
   static constexpr MessageType kType = MessageType::kHilStepPosition;
   std::uint32_t time_us = 0;
   std::int32_t microsteps = 0;
+};
+
+// Sent only by a virtual gripper (the SIL) after each telemetry frame: what
+// the twin's reference sensor measured and the hidden truth, for the
+// studio's "actual force" and for scoring. The firmware never reads it.
+struct FingerTruth {
+  float reference_force_n = 0.0f;  // the object's force sensor (noisy)
+  float true_force_n = 0.0f;
+  float true_position_mm = 0.0f;  // contact arc length from the tip, 0 = none
+  std::uint8_t in_contact = 0;    // 0 or 1
+};
+
+struct PlantTruth {
+  static constexpr MessageType kType = MessageType::kPlantTruth;
+  std::uint32_t time_us = 0;  // the telemetry frame's time
+  std::array<FingerTruth, kFingerCount> fingers = {};
 };
 
 // Defined for the message structs above (explicitly instantiated).
