@@ -31,9 +31,12 @@ SensingTables build_sensing_tables(const model::GripperConfig& config,
                                    const TableOptions& options = {});
 
 std::vector<std::uint8_t> tables_blob(const SensingTables& tables);
-// A C++ header defining the blob as `kSensingTablesBlob` in namespace
-// ropegrip::sensing::generated; the firmware parses it at start-up with
-// parse_tables, the same path as a serial upload.
+// The aggregate initializer `{…}` of these tables (exact hex floats).
+std::string tables_initializer(const SensingTables& tables);
+// A C++ header defining, in namespace ropegrip::sensing::generated, the blob
+// as `kSensingTablesBlob` (parsed at start-up with parse_tables, the same
+// path as a serial upload) and the tables as `constexpr kSensingTables`
+// (kept in flash where RAM is short: the QEMU image).
 std::string tables_header(const SensingTables& tables, const std::string& source);
 
 }  // namespace ropegrip::sensing
