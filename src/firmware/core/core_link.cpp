@@ -6,12 +6,6 @@ namespace ropegrip::firmware::core {
 
 namespace p = ropegrip::protocol;
 
-CoreLink::CoreLink(GripperCore& core, SerialPort& port, std::uint16_t telemetry_every_ticks)
-    : core_(core),
-      port_(port),
-      telemetry_every_(telemetry_every_ticks),
-      decoder_(rx_buffer_, sizeof rx_buffer_) {}
-
 template <class Message>
 void CoreLink::send(const Message& message) {
   const p::EncodeResult r = p::encode_message(message, tx_sequence_, tx_buffer_, sizeof tx_buffer_);
@@ -21,6 +15,18 @@ void CoreLink::send(const Message& message) {
   }
   ++tx_sequence_;
   port_.write(tx_buffer_, r.size);
+}
+
+CoreLink::CoreLink(GripperCore& core, SerialPort& port, std::uint16_t telemetry_every_ticks,
+                   TableUpload upload, HilSink* hil)
+    : core_(core),
+      port_(port),
+      telemetry_every_(telemetry_every_ticks),
+      upload_(upload),
+      hil_(hil),
+      decoder_(rx_buffer_, sizeof rx_buffer_) {
+  if (upload_.store == nullptr || upload_.staging == nullptr || upload_.active == nullptr)
+    upload_ = {};
 }
 
 void CoreLink::send_ack(std::uint16_t sequence) {
@@ -72,6 +78,8 @@ void CoreLink::handle(const p::Frame& frame) {
       for (std::size_t i = 0; i + 1 < sizeof kFirmwareVersion; ++i)
         out.firmware_version[i] = kFirmwareVersion[i];
       out.capabilities = p::kCapabilityModelMethod;
+      if (upload_.store != nullptr) out.capabilities |= p::kCapabilityTableUpload;
+      if (hil_ != nullptr) out.capabilities |= p::kCapabilityHil;
       send(out);
       return;
     }
@@ -93,13 +101,153 @@ void CoreLink::handle(const p::Frame& frame) {
     case p::MessageType::kOpen:
       send_result(seq, core_.open());
       return;
+    case p::MessageType::kClearFault:
+      send_result(seq, core_.clear_fault());
+      return;
+    case p::MessageType::kGetParam:
+    case p::MessageType::kSetParam:
+      handle_param(frame);
+      return;
+    case p::MessageType::kTableChunk:
+      if (upload_.store == nullptr) break;
+      handle_chunk(frame);
+      return;
+    case p::MessageType::kTableCommit:
+      if (upload_.store == nullptr) break;
+      handle_commit(frame);
+      return;
+    case p::MessageType::kHilSensorSample: {
+      if (hil_ == nullptr) break;
+      p::HilSensorSample m;
+      if (p::decode_message(frame, &m) != p::Status::kOk) {
+        send_nack(seq, p::NackReason::kBadValue);
+        return;
+      }
+      hil_->on_sensor_sample(m);  // lock-step: answered by the next step position, not an ack
+      return;
+    }
     case p::MessageType::kAck:
     case p::MessageType::kNack:
       return;  // the host's answers need no answer
     default:
-      send_nack(seq, p::NackReason::kUnsupported);
+      break;
+  }
+  send_nack(seq, p::NackReason::kUnsupported);
+}
+
+void CoreLink::send_param_result(std::uint16_t sequence, std::uint16_t id, ParamResult result) {
+  switch (result) {
+    case ParamResult::kOk: {
+      p::ParamValue v;
+      v.param_id = id;
+      if (static_cast<ParamId>(id) == ParamId::kTelemetryEveryTicks) {
+        v.value = telemetry_every_;
+      } else if (core_.get_param(id, &v.value) != ParamResult::kOk) {
+        send_nack(sequence, p::NackReason::kUnknownParam);
+        return;
+      }
+      send(v);
+      return;
+    }
+    case ParamResult::kUnknown:
+      send_nack(sequence, p::NackReason::kUnknownParam);
+      return;
+    case ParamResult::kBadValue:
+    case ParamResult::kReadOnly:
+      send_nack(sequence, p::NackReason::kBadValue);
+      return;
+    case ParamResult::kWrongState:
+      send_nack(sequence, p::NackReason::kWrongState);
       return;
   }
+}
+
+void CoreLink::handle_param(const p::Frame& frame) {
+  const std::uint16_t seq = frame.header.sequence;
+  if (frame.header.type == p::MessageType::kGetParam) {
+    p::GetParam m;
+    if (p::decode_message(frame, &m) != p::Status::kOk) {
+      send_nack(seq, p::NackReason::kBadValue);
+      return;
+    }
+    const ParamInfo* info = find_param(m.param_id);
+    send_param_result(seq, m.param_id, info ? ParamResult::kOk : ParamResult::kUnknown);
+    return;
+  }
+  p::SetParam m;
+  if (p::decode_message(frame, &m) != p::Status::kOk) {
+    send_nack(seq, p::NackReason::kBadValue);
+    return;
+  }
+  if (static_cast<ParamId>(m.param_id) == ParamId::kTelemetryEveryTicks) {
+    const ParamInfo* info = find_param(m.param_id);
+    if (info == nullptr || m.value < info->min || m.value > info->max ||
+        std::floor(m.value) != m.value) {
+      send_nack(seq, p::NackReason::kBadValue);
+      return;
+    }
+    telemetry_every_ = static_cast<std::uint16_t>(m.value);
+    ticks_to_telemetry_ = 0;
+    send_param_result(seq, m.param_id, ParamResult::kOk);
+    return;
+  }
+  send_param_result(seq, m.param_id, core_.set_param(m.param_id, m.value));
+}
+
+void CoreLink::handle_chunk(const p::Frame& frame) {
+  const std::uint16_t seq = frame.header.sequence;
+  p::TableChunk m;
+  if (p::decode_message(frame, &m) != p::Status::kOk) {
+    send_nack(seq, p::NackReason::kBadValue);
+    return;
+  }
+  if (core_.state() != State::kIdle && core_.state() != State::kFault) {
+    send_nack(seq, p::NackReason::kWrongState);
+    return;
+  }
+  if (m.offset == 0) {
+    // A first chunk (re)starts the upload; the tables in use stay as they are.
+    upload_total_ = 0;
+    upload_next_ = 0;
+    if (m.total_bytes > upload_.store->capacity() || !upload_.store->begin(m.total_bytes)) {
+      send_nack(seq, p::NackReason::kTableInvalid);
+      return;
+    }
+    upload_total_ = m.total_bytes;
+  } else if (upload_total_ == 0 || m.total_bytes != upload_total_ || m.offset != upload_next_) {
+    send_nack(seq, p::NackReason::kTableOutOfOrder);  // the host resends from upload_next_
+    return;
+  }
+  if (!upload_.store->write(m.offset, m.data.data(), m.data_bytes)) {
+    upload_total_ = 0;
+    send_nack(seq, p::NackReason::kTableInvalid);
+    return;
+  }
+  upload_next_ = m.offset + m.data_bytes;
+  send_ack(seq);
+}
+
+void CoreLink::handle_commit(const p::Frame& frame) {
+  const std::uint16_t seq = frame.header.sequence;
+  p::TableCommit m;
+  if (p::decode_message(frame, &m) != p::Status::kOk) {
+    send_nack(seq, p::NackReason::kBadValue);
+    return;
+  }
+  if (core_.state() != State::kIdle && core_.state() != State::kFault) {
+    send_nack(seq, p::NackReason::kWrongState);
+    return;
+  }
+  const bool complete = upload_total_ != 0 && m.total_bytes == upload_total_ &&
+                        upload_next_ == upload_total_ && upload_.store->finish();
+  upload_total_ = 0;  // one commit per upload, valid or not
+  if (!complete || sensing::crc32(upload_.store->data(), m.total_bytes) != m.crc32 ||
+      sensing::parse_tables(upload_.store->data(), m.total_bytes, upload_.staging, upload_.active)
+              .status != sensing::TablesStatus::kOk) {
+    send_nack(seq, p::NackReason::kTableInvalid);
+    return;
+  }
+  send_result(seq, core_.tables_replaced());
 }
 
 void CoreLink::after_tick(std::uint32_t now_us) {
@@ -138,5 +286,8 @@ void CoreLink::after_tick(std::uint32_t now_us) {
   }
   send(t);
 }
+
+template void CoreLink::send(const p::HilStepPosition&);
+template void CoreLink::send(const p::PlantTruth&);
 
 }  // namespace ropegrip::firmware::core

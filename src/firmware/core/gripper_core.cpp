@@ -18,6 +18,8 @@ const char* to_string(State state) {
       return "opening";
     case State::kFault:
       return "fault";
+    case State::kHoming:
+      return "homing";
   }
   return "?";
 }
@@ -38,6 +40,8 @@ const char* to_string(FaultCode code) {
       return "watchdog reset";
     case FaultCode::kBadParams:
       return "bad params";
+    case FaultCode::kHomingFailed:
+      return "homing failed";
   }
   return "?";
 }
@@ -66,7 +70,19 @@ bool GripperCore::params_ok() const {
   return params_.max_travel_microsteps > 0 && std::isfinite(params_.control_period_s) &&
          params_.control_period_s > 0.0f && std::isfinite(params_.max_speed_steps_per_s) &&
          params_.max_speed_steps_per_s > 0.0f && std::isfinite(params_.acceleration_steps_per_s2) &&
-         params_.acceleration_steps_per_s2 > 0.0f;
+         params_.acceleration_steps_per_s2 > 0.0f &&
+         std::isfinite(params_.homing_speed_steps_per_s) && params_.homing_speed_steps_per_s > 0.0f;
+}
+
+std::uint16_t GripperCore::baseline_ticks() const {
+  const std::uint16_t tables = tables_ ? tables_->baseline_readings : 0;
+  return params_.baseline_ticks > tables ? params_.baseline_ticks : tables;
+}
+
+void GripperCore::command(std::int32_t goal) {
+  moved_last_tick_ = goal != last_commanded_;
+  last_commanded_ = goal;
+  hal_.command_position(goal + origin_);
 }
 
 void GripperCore::push(EventKind kind, std::uint8_t finger, std::uint16_t code, std::uint32_t now) {
@@ -104,9 +120,27 @@ void GripperCore::boot(const sensing::SensingTables& tables) {
     fault_ = first;
     return;
   }
-  enter_idle();
   hal_.set_motor_enabled(true);
   motor_enabled_ = true;
+  if (hal_.open_limit_active()) {
+    enter_idle();  // already at the open limit: that is position 0
+  } else {
+    enter_homing();
+  }
+}
+
+void GripperCore::enter_homing() {
+  state_ = State::kHoming;
+  fault_ = FaultCode::kNone;
+  stop_requested_ = false;
+  limit_reached_ = false;
+  sensing_.reset();
+  still_ticks_ = 0;
+  profile_.reset(profile_.position());
+  profile_.configure(params_.homing_speed_steps_per_s, params_.acceleration_steps_per_s2,
+                     params_.control_period_s);
+  homing_from_ = profile_.position();
+  for (int i = 0; i < kFingerCount; ++i) same_ticks_[i] = 0;
 }
 
 void GripperCore::enter_idle() {
@@ -191,13 +225,36 @@ void GripperCore::tick() {
   hal_.read_adc(codes_);
   if (!supervise(now)) return;
 
-  // Sensing on the position the drive reached during the last tick.
+  // The open-limit switch, where the drive is meant to reach it, re-zeroes it:
+  // HAL position origin_ + here becomes the core's 0.
+  const bool at_open_limit =
+      (state_ == State::kHoming || state_ == State::kOpening) && hal_.open_limit_active();
+  if (at_open_limit) {
+    origin_ += profile_.position();
+    profile_.reset(0);
+    last_commanded_ = 0;
+    enter_idle();
+  }
   const std::int32_t here = profile_.position();
+  if (state_ == State::kHoming) {
+    std::int32_t goal = here;
+    const std::int32_t search_end = homing_from_ - homing_search_microsteps(params_);
+    if (here <= search_end && profile_.still()) {
+      enter_fault(FaultCode::kHomingFailed, kNoFinger, now);
+      return;
+    }
+    goal = profile_.advance(search_end);
+    command(goal);
+    return;
+  }
+
+  // Sensing on the position the drive reached during the last tick.
   sensing_.update(*tables_, here, codes_, now);
   if (!sensing_.drive().has_moved()) ++still_ticks_;
 
   std::int32_t goal = here;
   switch (state_) {
+    case State::kHoming:  // handled above
     case State::kIdle:
     case State::kHolding:
     case State::kFault:
@@ -228,21 +285,23 @@ void GripperCore::tick() {
         profile_.reset(here);
         break;
       }
-      if (still_ticks_ >= params_.baseline_ticks || sensing_.drive().has_moved())
+      if (still_ticks_ >= baseline_ticks() || sensing_.drive().has_moved())
         goal = profile_.advance(target_);
       break;
     }
     case State::kOpening:
-      if ((profile_.stopping() && profile_.still()) || (here == 0 && profile_.still())) {
-        enter_idle();
+      if (profile_.stopping() && profile_.still()) {
+        enter_idle();  // stopped on request, short of the open limit
+        break;
+      }
+      if (here == 0 && profile_.still()) {
+        enter_homing();  // at 0 but no switch: steps were lost, search on
         break;
       }
       goal = profile_.advance(0);
       break;
   }
-  moved_last_tick_ = goal != last_commanded_;
-  last_commanded_ = goal;
-  hal_.command_position(goal);
+  command(goal);
 }
 
 CommandResult GripperCore::start_grasp(GraspMode mode, std::int32_t target_microsteps,
@@ -283,7 +342,8 @@ CommandResult GripperCore::stop() {
 }
 
 CommandResult GripperCore::open() {
-  if (!booted_ || state_ == State::kFault) return CommandResult::kWrongState;
+  if (!booted_ || state_ == State::kFault || state_ == State::kHoming)
+    return CommandResult::kWrongState;
   if (state_ != State::kOpening) {
     state_ = State::kOpening;
     stop_requested_ = false;
@@ -297,14 +357,109 @@ CommandResult GripperCore::open() {
 
 CommandResult GripperCore::clear_fault() {
   if (!booted_ || state_ != State::kFault) return CommandResult::kWrongState;
-  if (!params_ok() || sensing::check_tables(*tables_).status != sensing::TablesStatus::kOk)
+  if (!params_ok() ||
+      !profile_.configure(params_.max_speed_steps_per_s, params_.acceleration_steps_per_s2,
+                          params_.control_period_s) ||
+      sensing::check_tables(*tables_).status != sensing::TablesStatus::kOk)
     return CommandResult::kWrongState;
-  enter_idle();
   last_commanded_ = profile_.position();
   moved_last_tick_ = false;
   heartbeat();
   hal_.set_motor_enabled(true);
   motor_enabled_ = true;
+  if (hal_.open_limit_active()) {
+    origin_ += profile_.position();
+    profile_.reset(0);
+    last_commanded_ = 0;
+    enter_idle();
+  } else {
+    enter_homing();
+  }
+  return CommandResult::kOk;
+}
+
+ParamResult GripperCore::get_param(std::uint16_t id, float* value) const {
+  switch (static_cast<ParamId>(id)) {
+    case ParamId::kMaxSpeedStepsPerS:
+      *value = params_.max_speed_steps_per_s;
+      return ParamResult::kOk;
+    case ParamId::kAccelerationStepsPerS2:
+      *value = params_.acceleration_steps_per_s2;
+      return ParamResult::kOk;
+    case ParamId::kMaxTravelMicrosteps:
+      *value = static_cast<float>(params_.max_travel_microsteps);
+      return ParamResult::kOk;
+    case ParamId::kStuckTicks:
+      *value = params_.stuck_ticks;
+      return ParamResult::kOk;
+    case ParamId::kHeartbeatTimeoutMs:
+      *value = static_cast<float>(params_.heartbeat_timeout_ms);
+      return ParamResult::kOk;
+    case ParamId::kHomingSpeedStepsPerS:
+      *value = params_.homing_speed_steps_per_s;
+      return ParamResult::kOk;
+    case ParamId::kBaselineTicks:
+      *value = params_.baseline_ticks;
+      return ParamResult::kOk;
+    case ParamId::kControlPeriodS:
+      *value = params_.control_period_s;
+      return ParamResult::kOk;
+    case ParamId::kMicrostepsPerMm:
+      *value = tables_ ? tables_->microsteps_per_mm : 0.0f;
+      return ParamResult::kOk;
+    case ParamId::kTelemetryEveryTicks:  // the link's
+      break;
+  }
+  return ParamResult::kUnknown;
+}
+
+ParamResult GripperCore::set_param(std::uint16_t id, float value) {
+  const ParamInfo* info = find_param(id);
+  if (info == nullptr || info->id == ParamId::kTelemetryEveryTicks) return ParamResult::kUnknown;
+  if (!info->writable) return ParamResult::kReadOnly;
+  if (state_ != State::kIdle && state_ != State::kFault) return ParamResult::kWrongState;
+  if (!std::isfinite(value) || value < info->min || value > info->max ||
+      (info->integer && std::floor(value) != value))
+    return ParamResult::kBadValue;
+  switch (info->id) {
+    case ParamId::kMaxSpeedStepsPerS:
+      params_.max_speed_steps_per_s = value;
+      break;
+    case ParamId::kAccelerationStepsPerS2:
+      params_.acceleration_steps_per_s2 = value;
+      break;
+    case ParamId::kMaxTravelMicrosteps:
+      params_.max_travel_microsteps = static_cast<std::int32_t>(value);
+      break;
+    case ParamId::kStuckTicks:
+      params_.stuck_ticks = static_cast<std::uint16_t>(value);
+      break;
+    case ParamId::kHeartbeatTimeoutMs:
+      params_.heartbeat_timeout_ms = static_cast<std::uint32_t>(value);
+      break;
+    case ParamId::kHomingSpeedStepsPerS:
+      params_.homing_speed_steps_per_s = value;
+      break;
+    case ParamId::kBaselineTicks:
+      params_.baseline_ticks = static_cast<std::uint16_t>(value);
+      break;
+    case ParamId::kTelemetryEveryTicks:
+    case ParamId::kControlPeriodS:
+    case ParamId::kMicrostepsPerMm:
+      return ParamResult::kReadOnly;
+  }
+  return ParamResult::kOk;
+}
+
+CommandResult GripperCore::tables_replaced() {
+  if (!booted_ || (state_ != State::kIdle && state_ != State::kFault))
+    return CommandResult::kWrongState;
+  sensing_.reset();
+  still_ticks_ = 0;
+  if (sensing::check_tables(*tables_).status != sensing::TablesStatus::kOk) {
+    if (state_ != State::kFault) enter_fault(FaultCode::kBadTables, kNoFinger, hal_.now_us());
+    return CommandResult::kBadValue;
+  }
   return CommandResult::kOk;
 }
 

@@ -51,6 +51,9 @@ class FakeHal : public Hal {
   std::uint32_t now_us() override { return time_us; }
   void kick_watchdog() override { ++kicks; }
   bool watchdog_reset_at_boot() override { return watchdog_flag; }
+  // The switch closes at or below HAL position open_limit_at (a gripper that
+  // boots partly closed has it below 0); never if switch_broken.
+  bool open_limit_active() override { return !switch_broken && position <= open_limit_at; }
 
   float true_force(int i) const { return true_counts[i] / kCountsPerN[1]; }
 
@@ -62,6 +65,8 @@ class FakeHal : public Hal {
   std::uint32_t time_us = 0;
   int kicks = 0;
   bool watchdog_flag = false;
+  std::int32_t open_limit_at = 0;
+  bool switch_broken = false;
   float contact_rad[kFingerCount] = {-1.0f, -1.0f, -1.0f};
   float slope[kFingerCount] = {kSlope[1], kSlope[1], kSlope[1]};
   int override_code[kFingerCount] = {-1, -1, -1};
@@ -420,10 +425,126 @@ TEST(GripperCoreFault, HeartbeatLossWhileNotIdleIsTheSafeStateWithinOneTick) {
   }
   EXPECT_EQ(ticks, 201);  // first tick past 200 ms
   expect_safe_state(r, FaultCode::kHeartbeatLost, before);
+  // The drive was off, so clearing homes: back to the open-limit switch.
   EXPECT_EQ(r.core.clear_fault(), CommandResult::kOk);
-  EXPECT_EQ(r.core.open(), CommandResult::kOk);  // back to 0 from where it stopped
+  EXPECT_EQ(r.core.state(), State::kHoming);
+  EXPECT_EQ(r.core.open(), CommandResult::kWrongState);
   ASSERT_GT(r.run_until(State::kIdle), 0);
-  EXPECT_EQ(r.hal.position, 0);
+  EXPECT_EQ(r.core.position(), 0);
+  EXPECT_LE(r.hal.position, 0);  // where the switch closed
+  EXPECT_GE(r.hal.position, -2);
+}
+
+TEST(GripperCoreHoming, BootingPartlyClosedSearchesOpenForTheSwitchAndCallsItZero) {
+  Rig r;
+  r.hal.open_limit_at = -700;  // booted 700 microsteps closed of the open limit
+  r.core.boot(r.tables);
+  EXPECT_EQ(r.core.state(), State::kHoming);
+  EXPECT_EQ(r.core.start_grasp(GraspMode::kToStepTarget, 500, 0.0f), CommandResult::kWrongState);
+  std::int32_t last = 0;
+  int ticks = 0;
+  while (r.core.state() == State::kHoming && ticks < 5000) {
+    r.tick();
+    EXPECT_LE(r.hal.position, last);  // only ever opens
+    last = r.hal.position;
+    ++ticks;
+  }
+  ASSERT_EQ(r.core.state(), State::kIdle);
+  // 700 microsteps at 1600/s after ramping up at 40000/s²: about 0.46 s.
+  EXPECT_GT(ticks, 430);
+  EXPECT_LT(ticks, 500);
+  EXPECT_EQ(r.core.position(), 0);
+  const std::int32_t zero = r.hal.position;
+  EXPECT_LE(zero, -700);
+  // The grasp now counts from the switch: 500 microsteps beyond it.
+  ASSERT_EQ(r.core.start_grasp(GraspMode::kToStepTarget, 500, 0.0f), CommandResult::kOk);
+  ASSERT_GT(r.run_until(State::kHolding), 0);
+  EXPECT_EQ(r.core.position(), 500);
+  EXPECT_EQ(r.hal.position, zero + 500);
+  // Opening stops where the switch closes again.
+  ASSERT_EQ(r.core.open(), CommandResult::kOk);
+  ASSERT_GT(r.run_until(State::kIdle), 0);
+  EXPECT_EQ(r.core.position(), 0);
+  EXPECT_LE(r.hal.position, -700);
+  EXPECT_TRUE(r.drain().empty());
+}
+
+TEST(GripperCoreHoming, NoSwitchWithinTheSearchTravelIsAFaultInTheSafeState) {
+  CoreParams p = test_params();
+  p.max_travel_microsteps = 800;
+  p.homing_speed_steps_per_s = 4000.0f;
+  Rig r(p);
+  r.hal.switch_broken = true;
+  r.core.boot(r.tables);
+  ASSERT_EQ(r.core.state(), State::kHoming);
+  ASSERT_GT(r.run_until(State::kFault, 3000), 0);
+  EXPECT_EQ(r.core.fault(), FaultCode::kHomingFailed);
+  EXPECT_FALSE(r.hal.enabled);
+  EXPECT_EQ(r.hal.position, -homing_search_microsteps(p));  // searched the whole travel, no more
+  const std::vector<Event> ev = r.drain();
+  EXPECT_TRUE(
+      has_event(ev, EventKind::kFault, static_cast<std::uint16_t>(FaultCode::kHomingFailed)));
+}
+
+TEST(GripperCoreHoming, OpeningToZeroWithoutTheSwitchSearchesOn) {
+  Rig r;
+  r.core.boot(r.tables);
+  ASSERT_EQ(r.core.state(), State::kIdle);
+  ASSERT_EQ(r.core.start_grasp(GraspMode::kToStepTarget, 2000, 0.0f), CommandResult::kOk);
+  ASSERT_GT(r.run_until(State::kHolding), 0);
+  r.hal.open_limit_at = -300;  // 300 steps were lost while closing
+  ASSERT_EQ(r.core.open(), CommandResult::kOk);
+  ASSERT_GT(r.run_until(State::kHoming), 0);
+  ASSERT_GT(r.run_until(State::kIdle), 0);
+  EXPECT_EQ(r.core.position(), 0);
+  EXPECT_LE(r.hal.position, -300);
+  EXPECT_GE(r.hal.position, -302);
+}
+
+TEST(GripperCoreParams, GetAndSetCheckIdRangeWholenessAndState) {
+  Rig r;
+  r.core.boot(r.tables);
+  float v = 0.0f;
+  EXPECT_EQ(r.core.get_param(static_cast<std::uint16_t>(ParamId::kMaxSpeedStepsPerS), &v),
+            ParamResult::kOk);
+  EXPECT_EQ(v, 4000.0f);
+  EXPECT_EQ(r.core.get_param(999, &v), ParamResult::kUnknown);
+  const auto id = [](ParamId p) { return static_cast<std::uint16_t>(p); };
+  EXPECT_EQ(r.core.set_param(id(ParamId::kMaxSpeedStepsPerS), 6000.0f), ParamResult::kOk);
+  EXPECT_EQ(r.core.params().max_speed_steps_per_s, 6000.0f);
+  EXPECT_EQ(r.core.set_param(id(ParamId::kMaxSpeedStepsPerS), 0.0f), ParamResult::kBadValue);
+  EXPECT_EQ(r.core.set_param(id(ParamId::kMaxSpeedStepsPerS), std::nanf("")),
+            ParamResult::kBadValue);
+  EXPECT_EQ(r.core.set_param(id(ParamId::kStuckTicks), 10.5f), ParamResult::kBadValue);
+  EXPECT_EQ(r.core.set_param(id(ParamId::kStuckTicks), 70000.0f), ParamResult::kBadValue);
+  EXPECT_EQ(r.core.params().stuck_ticks, 100);  // refused values change nothing
+  EXPECT_EQ(r.core.set_param(id(ParamId::kControlPeriodS), 0.002f), ParamResult::kReadOnly);
+  EXPECT_EQ(r.core.get_param(id(ParamId::kMicrostepsPerMm), &v), ParamResult::kOk);
+  EXPECT_EQ(v, r.tables.microsteps_per_mm);
+  // Not while the drive moves.
+  ASSERT_EQ(r.core.start_grasp(GraspMode::kToStepTarget, 3000, 0.0f), CommandResult::kOk);
+  r.tick();
+  EXPECT_EQ(r.core.set_param(id(ParamId::kMaxTravelMicrosteps), 5000.0f), ParamResult::kWrongState);
+  EXPECT_EQ(r.core.get_param(id(ParamId::kMaxTravelMicrosteps), &v), ParamResult::kOk);
+  EXPECT_EQ(v, 10800.0f);
+  // The new speed bound is the one a grasp may ask for.
+  ASSERT_GT(r.run_until(State::kHolding), 0);
+  ASSERT_EQ(r.core.open(), CommandResult::kOk);
+  ASSERT_GT(r.run_until(State::kIdle), 0);
+  EXPECT_EQ(r.core.start_grasp(GraspMode::kToStepTarget, 3000, 0.0f, 5999.0f), CommandResult::kOk);
+}
+
+TEST(GripperCoreTables, ReplacedTablesAreRecheckedAndBadOnesAreTheSafeState) {
+  Rig r;
+  r.core.boot(r.tables);
+  ASSERT_EQ(r.core.state(), State::kIdle);
+  EXPECT_EQ(r.core.tables_replaced(), CommandResult::kOk);
+  EXPECT_EQ(r.core.state(), State::kIdle);
+  r.tables.column_count = 0;
+  EXPECT_EQ(r.core.tables_replaced(), CommandResult::kBadValue);
+  EXPECT_EQ(r.core.state(), State::kFault);
+  EXPECT_EQ(r.core.fault(), FaultCode::kBadTables);
+  EXPECT_FALSE(r.hal.enabled);
 }
 
 TEST(GripperCoreFault, AWatchdogResetAtBootIsReportedAndClearable) {

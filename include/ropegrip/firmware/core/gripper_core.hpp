@@ -1,5 +1,6 @@
 // The firmware core (DESIGN.md §4, issue 5 item 2): the grasp state machine
-// idle → closing → contact → holding → opening → idle, fault from any state,
+// homing → idle → closing → contact → holding → opening → idle, fault from
+// any state,
 // the trapezoidal drive profile and the sensing library at the control rate
 // (1 kHz), the force-limit stop and the safe state. Portable C++17: float, no
 // heap, no exceptions, no RTTI; fixed work per tick. The serial protocol glue
@@ -10,6 +11,7 @@
 
 #include "ropegrip/firmware/core/hal.hpp"
 #include "ropegrip/firmware/core/motion_profile.hpp"
+#include "ropegrip/firmware/core/params.hpp"
 #include "ropegrip/sensing/finger_sensing.hpp"
 #include "ropegrip/sensing/sensing_tables.hpp"
 
@@ -23,6 +25,7 @@ enum class State : std::uint8_t {
   kHolding = 3,
   kOpening = 4,
   kFault = 5,
+  kHoming = 6,  // driving open until the open-limit switch closes: position 0
 };
 const char* to_string(State state);
 
@@ -38,6 +41,7 @@ enum class FaultCode : std::uint16_t {
   kHeartbeatLost = 4,  // no host heartbeat for heartbeat_timeout_ms while not idle
   kWatchdogReset = 5,  // the last reset came from the watchdog
   kBadParams = 6,      // CoreParams out of range
+  kHomingFailed = 7,   // no open-limit switch within the homing search travel
 };
 const char* to_string(FaultCode code);
 
@@ -82,10 +86,16 @@ struct CoreParams {
   std::int32_t max_travel_microsteps = 10800;  // closing bound (fully closed)
   std::uint16_t stuck_ticks = 250;             // 0: stuck detection off
   std::uint32_t heartbeat_timeout_ms = 1000;   // 0: heartbeat supervision off
+  float homing_speed_steps_per_s = 1600.0f;    // search for the open-limit switch
   // Closing waits until the sensing has had this many still readings since
-  // idle began (its free baseline, sensing tables' baseline_readings).
+  // idle began; at least the tables' baseline_readings (its free baseline).
   std::uint16_t baseline_ticks = 0;
 };
+
+// Homing searches this far (max travel + a quarter) before it gives up.
+constexpr std::int32_t homing_search_microsteps(const CoreParams& p) {
+  return p.max_travel_microsteps + p.max_travel_microsteps / 4;
+}
 
 enum class CommandResult : std::uint8_t { kOk = 0, kBadValue = 1, kWrongState = 2 };
 
@@ -93,8 +103,9 @@ class GripperCore {
  public:
   // Neither touches the HAL until boot(); `tables` must outlive the core.
   GripperCore(Hal& hal, const CoreParams& params);
-  // Checks the params, the tables and the watchdog flag: idle with the motor
-  // enabled, or the safe state with fault events.
+  // Checks the params, the tables and the watchdog flag, then homes (idle at
+  // once if the open-limit switch is already closed) with the motor enabled;
+  // or the safe state with fault events.
   void boot(const sensing::SensingTables& tables);
   // One control tick: kick the watchdog, read the ADC, supervise, run the
   // sensing and the state machine, command the drive.
@@ -108,10 +119,21 @@ class GripperCore {
                             float speed_steps_per_s = 0.0f);
   // Closing/contact: decelerate and hold; opening: decelerate and go idle.
   CommandResult stop();
-  // Drive back to 0 (at the params' max speed), then idle. Not from fault.
+  // Drive back to 0 (at the params' max speed), then idle; the open-limit
+  // switch, closing on the way, stops the drive and re-zeroes it. Reaching 0
+  // without the switch homes again. Not from fault or homing.
   CommandResult open();
-  // Fault → idle if the params and tables now check out.
+  // Fault → homing (the drive was off: steps may be lost) if the params and
+  // tables now check out.
   CommandResult clear_fault();
+  // Only while idle or in fault (the drive is still).
+  ParamResult get_param(std::uint16_t id, float* value) const;
+  ParamResult set_param(std::uint16_t id, float value);
+  const CoreParams& params() const { return params_; }
+  // The tables' contents changed under the same reference (a committed
+  // upload, idle or fault only): rechecked, sensing restarted. kBadValue (and
+  // the fault state) if they fail their checks.
+  CommandResult tables_replaced();
   // Host link alive (any valid frame). Commands count as a heartbeat too.
   void heartbeat();
 
@@ -133,6 +155,10 @@ class GripperCore {
  private:
   void enter_fault(FaultCode code, std::uint8_t finger, std::uint32_t now);
   void enter_idle();
+  void enter_homing();
+  // The drive position the HAL sees: the core's position + origin_.
+  void command(std::int32_t goal);
+  std::uint16_t baseline_ticks() const;
   void push(EventKind kind, std::uint8_t finger, std::uint16_t code, std::uint32_t now);
   bool supervise(std::uint32_t now);  // false: entered the safe state
   bool params_ok() const;
@@ -156,7 +182,9 @@ class GripperCore {
   std::uint32_t ticks_ = 0;
   std::uint32_t still_ticks_ = 0;  // sensing updates since idle began, drive still
   std::uint32_t last_heartbeat_us_ = 0;
-  std::int32_t last_commanded_ = 0;
+  std::int32_t last_commanded_ = 0;  // core coordinates
+  std::int32_t origin_ = 0;          // HAL position of the open limit (core 0)
+  std::int32_t homing_from_ = 0;     // core position where the search began
   bool moved_last_tick_ = false;
   std::uint16_t codes_[kFingerCount] = {};
   std::uint16_t last_code_[kFingerCount] = {};

@@ -29,6 +29,9 @@ class Hal {
   virtual void kick_watchdog() = 0;
   // The last reset was caused by the (independent) watchdog.
   virtual bool watchdog_reset_at_boot() = 0;
+  // The open-limit (home) switch is closed: the drive is at its open end.
+  // Homing drives open until it closes and calls that position 0.
+  virtual bool open_limit_active() = 0;
 
  protected:
   ~Hal() = default;
@@ -44,6 +47,25 @@ class SerialPort {
 
  protected:
   ~SerialPort() = default;
+};
+
+// Where an uploaded sensing-table blob is assembled (RAM on the host, a
+// reserved flash area on the STM32 so it survives a reset). The blob must be
+// readable in place (memory-mapped) once written.
+class TableStore {
+ public:
+  virtual std::size_t capacity() const = 0;
+  // Starts a new upload of total_bytes (erases what a port must erase);
+  // false if it cannot hold that many.
+  virtual bool begin(std::size_t total_bytes) = 0;
+  // Bytes [offset, offset + size) of the blob; chunks arrive in order.
+  virtual bool write(std::size_t offset, const std::uint8_t* data, std::size_t size) = 0;
+  // Flushes a partly filled write unit after the last chunk.
+  virtual bool finish() = 0;
+  virtual const std::uint8_t* data() const = 0;
+
+ protected:
+  ~TableStore() = default;
 };
 
 }  // namespace ropegrip::firmware::core
