@@ -99,6 +99,7 @@ void visit(HilStepPosition& m, V& v) {
 template <class V>
 void visit(PlantTruth& m, V& v) {
   v(m.time_us);
+  v(m.plant_microsteps);
   for (FingerTruth& f : m.fingers) {
     v(f.reference_force_n);
     v(f.true_force_n);

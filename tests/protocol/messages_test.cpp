@@ -42,6 +42,7 @@ Telemetry golden_telemetry() {
 PlantTruth golden_truth() {
   PlantTruth m;
   m.time_us = 1000000;
+  m.plant_microsteps = 5400;
   m.fingers[0] = {10.25f, 10.0f, 21.5f, 1};
   m.fingers[1] = {9.75f, 9.5f, 35.25f, 1};
   m.fingers[2] = {0.0625f, 0.0f, 0.0f, 0};
@@ -324,7 +325,7 @@ TEST(Messages, TheBodySizesAreTheDocumentedOnes) {
   EXPECT_EQ(body_size(Nack{}), 3u);
   EXPECT_EQ(body_size(HilSensorSample{}), 11u);
   EXPECT_EQ(body_size(ClearFault{}), 0u);
-  EXPECT_EQ(body_size(PlantTruth{}), 43u);
+  EXPECT_EQ(body_size(PlantTruth{}), 47u);
   EXPECT_EQ(body_size(HilStepPosition{}), 8u);
   // The largest frame fits kMaxFrameBytes.
   EXPECT_LE(frame_of(full_chunk(), 0).size(), kMaxFrameBytes);

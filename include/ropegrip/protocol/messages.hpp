@@ -192,7 +192,8 @@ struct FingerTruth {
 
 struct PlantTruth {
   static constexpr MessageType kType = MessageType::kPlantTruth;
-  std::uint32_t time_us = 0;  // the telemetry frame's time
+  std::uint32_t time_us = 0;          // the telemetry frame's time
+  std::int32_t plant_microsteps = 0;  // the twin's drive position, 0 = at the open-limit switch
   std::array<FingerTruth, kFingerCount> fingers = {};
 };
 

@@ -250,7 +250,7 @@ void CoreLink::handle_commit(const p::Frame& frame) {
   send_result(seq, core_.tables_replaced());
 }
 
-void CoreLink::after_tick(std::uint32_t now_us) {
+bool CoreLink::after_tick(std::uint32_t now_us) {
   Event e;
   while (core_.pop_event(&e)) {
     p::Event m;
@@ -260,10 +260,10 @@ void CoreLink::after_tick(std::uint32_t now_us) {
     m.time_us = e.time_us;
     send(m);
   }
-  if (telemetry_every_ == 0) return;
+  if (telemetry_every_ == 0) return false;
   if (ticks_to_telemetry_ > 0) {
     --ticks_to_telemetry_;
-    return;
+    return false;
   }
   ticks_to_telemetry_ = static_cast<std::uint16_t>(telemetry_every_ - 1);
   p::Telemetry t;
@@ -285,6 +285,7 @@ void CoreLink::after_tick(std::uint32_t now_us) {
       f.flags |= p::kFingerFlagSensorFault;
   }
   send(t);
+  return true;
 }
 
 template void CoreLink::send(const p::HilStepPosition&);

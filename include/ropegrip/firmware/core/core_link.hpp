@@ -46,8 +46,9 @@ class CoreLink {
   // Takes up to max_bytes received bytes and handles the frames they complete.
   // 256 bytes per call outpaces 921600 baud (92 bytes per 1 ms tick).
   void poll(int max_bytes = 256);
-  // After GripperCore::tick(): sends the pending events and, when due, telemetry.
-  void after_tick(std::uint32_t now_us);
+  // After GripperCore::tick(): sends the pending events and, when due,
+  // telemetry; true if a telemetry frame went out.
+  bool after_tick(std::uint32_t now_us);
   const protocol::DecoderCounters& counters() const { return decoder_.counters(); }
   std::uint32_t tx_failures() const { return tx_failures_; }
   std::uint16_t telemetry_every() const { return telemetry_every_; }
