@@ -64,7 +64,8 @@ void CoreLink::poll(int max_bytes) {
 }
 
 void CoreLink::handle(const p::Frame& frame) {
-  core_.heartbeat();
+  // The plant's samples (HIL) are not the host: they prove nothing about the link.
+  if (frame.header.type != p::MessageType::kHilSensorSample) core_.heartbeat();
   const std::uint16_t seq = frame.header.sequence;
   switch (frame.header.type) {
     case p::MessageType::kHello: {

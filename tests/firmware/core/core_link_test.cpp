@@ -439,6 +439,32 @@ TEST(CoreLink, HilSamplesGoToThePortsSinkAndHelloAdvertisesIt) {
   EXPECT_TRUE(a.acks.empty());  // lock-step samples are not acked
 }
 
+TEST(CoreLink, PlantSamplesAreNoHeartbeat) {
+  sensing::SensingTables tables = sensing::testing::synthetic_tables();
+  FakeHal hal;
+  FakeSerial serial;
+  CoreParams params;
+  params.heartbeat_timeout_ms = 100;
+  GripperCore core{hal, params};
+  RecordingHil hil;
+  CoreLink link{core, serial, 0, TableUpload{}, &hil};
+  core.boot(tables);
+  ASSERT_EQ(core.start_grasp(GraspMode::kToStepTarget, 5000, 0.0f), CommandResult::kOk);
+  std::uint8_t frame[p::kMaxFrameBytes];
+  std::uint16_t seq = 0;
+  for (int k = 0; k < 150 && core.state() != State::kFault; ++k) {
+    hal.time_us += 1000;
+    const p::EncodeResult r = p::encode_message(
+        p::HilSensorSample{hal.time_us, {2000, 2000, 2000}, 0}, seq++, frame, sizeof frame);
+    serial.rx.insert(serial.rx.end(), frame, frame + r.size);
+    link.poll();
+    core.tick();
+  }
+  EXPECT_EQ(core.state(), State::kFault);
+  EXPECT_EQ(core.fault(), FaultCode::kHeartbeatLost);
+  EXPECT_GE(hil.samples.size(), 100u);
+}
+
 TEST(CoreLink, ACorruptFrameIsCountedAndIgnoredAndAFaultIsSentAsAnEvent) {
   LinkRig r;
   p::StartGrasp g;

@@ -1,6 +1,7 @@
 // The protocol glue of the firmware core (docs/protocol.md): bytes from the
 // host → commands to the GripperCore with ack/nack; core events and periodic
-// telemetry → frames to the host. Every valid frame is a heartbeat.
+// telemetry → frames to the host. Every valid frame from the host (not the
+// HIL plant's samples) is a heartbeat.
 // Handles hello, start_grasp, stop, open, clear_fault, get/set_param, the
 // chunked table upload (when the port gives it somewhere to assemble the
 // blob) and, for the emulated run, hil_sensor_sample (handed to the port).
