@@ -141,7 +141,7 @@ Status check(const Hello& m) {
   return Status::kOk;
 }
 Status check(const StartGrasp& m) {
-  return ok_if(to_bits(m.mode) <= to_bits(GraspMode::kToForceLimit) && finite(m.force_limit_n) &&
+  return ok_if(to_bits(m.mode) <= to_bits(GraspMode::kForceControl) && finite(m.force_limit_n) &&
                finite(m.speed_mm_per_s));
 }
 Status check(const Stop&) {

@@ -197,7 +197,7 @@ void expect_refused(const Message& valid, std::size_t offset, std::initializer_l
 
 TEST(Messages, OutOfRangeValuesAreRefusedByStatus) {
   const StartGrasp grasp{GraspMode::kToForceLimit, 100, 10.0f, 2.0f};
-  expect_refused(grasp, 0, {2});                       // mode
+  expect_refused(grasp, 0, {3});                       // mode
   expect_refused(grasp, 5, {0x00, 0x00, 0xC0, 0x7F});  // force limit NaN
   expect_refused(grasp, 9, {0x00, 0x00, 0x80, 0xFF});  // speed −inf
   const Telemetry t = golden_telemetry();

@@ -39,6 +39,7 @@ struct Hello {
 enum class GraspMode : std::uint8_t {
   kToStepTarget = 0,  // close to target_microsteps, then hold
   kToForceLimit = 1,  // close until the mean force of the fingers in contact reaches the limit
+  kForceControl = 2,  // close to the target force and hold it there (backing off as needed)
 };
 
 struct StartGrasp {

@@ -71,7 +71,11 @@ bool GripperCore::params_ok() const {
          params_.control_period_s > 0.0f && std::isfinite(params_.max_speed_steps_per_s) &&
          params_.max_speed_steps_per_s > 0.0f && std::isfinite(params_.acceleration_steps_per_s2) &&
          params_.acceleration_steps_per_s2 > 0.0f &&
-         std::isfinite(params_.homing_speed_steps_per_s) && params_.homing_speed_steps_per_s > 0.0f;
+         std::isfinite(params_.homing_speed_steps_per_s) &&
+         params_.homing_speed_steps_per_s > 0.0f && params_.force_tolerance_fraction > 0.0f &&
+         params_.force_tolerance_fraction < 1.0f && params_.force_settle_time_s > 0.0f &&
+         std::isfinite(params_.force_settle_time_s) && params_.force_approach_gain > 0.0f &&
+         params_.force_approach_gain <= 1.0f;
 }
 
 std::uint16_t GripperCore::baseline_ticks() const {
@@ -256,8 +260,10 @@ void GripperCore::tick() {
   switch (state_) {
     case State::kHoming:  // handled above
     case State::kIdle:
-    case State::kHolding:
     case State::kFault:
+      break;
+    case State::kHolding:
+      if (mode_ == GraspMode::kForceControl && !stop_requested_) goal = regulate_force(here, now);
       break;
     case State::kClosing:
     case State::kContact: {
@@ -265,10 +271,15 @@ void GripperCore::tick() {
         for (int i = 0; i < kFingerCount; ++i) {
           if (sensing_.finger(i).contact) {
             state_ = State::kContact;
+            contact_position_ = here;
             push(EventKind::kContact, static_cast<std::uint8_t>(i), 0, now);
             break;
           }
         }
+      }
+      if (mode_ == GraspMode::kForceControl && state_ == State::kContact && !stop_requested_) {
+        goal = regulate_force(here, now);
+        break;
       }
       if (mode_ == GraspMode::kToForceLimit && !limit_reached_ && state_ == State::kContact &&
           contact_force_n() >= force_limit_n_) {
@@ -278,7 +289,7 @@ void GripperCore::tick() {
       }
       const bool arrived = here == target_ && profile_.still();
       if ((profile_.stopping() && profile_.still()) || arrived) {
-        if (arrived && mode_ == GraspMode::kToForceLimit && !limit_reached_)
+        if (arrived && mode_ != GraspMode::kToStepTarget && !limit_reached_)
           push(EventKind::kLimit, kNoFinger, static_cast<std::uint16_t>(LimitCode::kTravelEnd),
                now);
         state_ = State::kHolding;
@@ -307,7 +318,7 @@ void GripperCore::tick() {
 CommandResult GripperCore::start_grasp(GraspMode mode, std::int32_t target_microsteps,
                                        float force_limit_n, float speed_steps_per_s) {
   if (!booted_ || state_ != State::kIdle) return CommandResult::kWrongState;
-  if (mode == GraspMode::kToForceLimit) {
+  if (mode == GraspMode::kToForceLimit || mode == GraspMode::kForceControl) {
     if (!std::isfinite(force_limit_n) || force_limit_n <= 0.0f) return CommandResult::kBadValue;
     if (target_microsteps <= 0) target_microsteps = params_.max_travel_microsteps;
   } else if (mode != GraspMode::kToStepTarget) {
@@ -324,6 +335,10 @@ CommandResult GripperCore::start_grasp(GraspMode mode, std::int32_t target_micro
   target_ = target_microsteps;
   force_limit_n_ = force_limit_n;
   limit_reached_ = false;
+  slope_count_ = slope_head_ = 0;
+  stiffness_n_per_step_ = 0.0f;
+  settled_ticks_ = 0;
+  settled_reported_ = false;
   stop_requested_ = false;
   profile_.resume();
   state_ = State::kClosing;
@@ -407,6 +422,15 @@ ParamResult GripperCore::get_param(std::uint16_t id, float* value) const {
     case ParamId::kMicrostepsPerMm:
       *value = tables_ ? tables_->microsteps_per_mm : 0.0f;
       return ParamResult::kOk;
+    case ParamId::kForceToleranceFraction:
+      *value = params_.force_tolerance_fraction;
+      return ParamResult::kOk;
+    case ParamId::kForceSettleTimeS:
+      *value = params_.force_settle_time_s;
+      return ParamResult::kOk;
+    case ParamId::kForceApproachGain:
+      *value = params_.force_approach_gain;
+      return ParamResult::kOk;
     case ParamId::kTelemetryEveryTicks:  // the link's
       break;
   }
@@ -443,12 +467,79 @@ ParamResult GripperCore::set_param(std::uint16_t id, float value) {
     case ParamId::kBaselineTicks:
       params_.baseline_ticks = static_cast<std::uint16_t>(value);
       break;
+    case ParamId::kForceToleranceFraction:
+      params_.force_tolerance_fraction = value;
+      break;
+    case ParamId::kForceSettleTimeS:
+      params_.force_settle_time_s = value;
+      break;
+    case ParamId::kForceApproachGain:
+      params_.force_approach_gain = value;
+      break;
     case ParamId::kTelemetryEveryTicks:
     case ParamId::kControlPeriodS:
     case ParamId::kMicrostepsPerMm:
       return ParamResult::kReadOnly;
   }
   return ParamResult::kOk;
+}
+
+void GripperCore::update_stiffness(std::int32_t here, float force_n) {
+  slope_position_[slope_head_] = here;
+  slope_force_[slope_head_] = force_n;
+  slope_head_ = (slope_head_ + 1) % kSlopeWindow;
+  if (slope_count_ < kSlopeWindow) ++slope_count_;
+  // The secant from first contact and the slope over the last window: the
+  // finger stiffens as the contact moves toward its base, so take the larger
+  // (the smaller step): the force is approached from below.
+  float s = 0.0f;
+  const std::int32_t travel = here - contact_position_;
+  if (travel >= 10 && force_n > 0.0f) s = force_n / static_cast<float>(travel);
+  const int oldest = slope_count_ < kSlopeWindow ? 0 : slope_head_;
+  const std::int32_t dx = here - slope_position_[oldest];
+  const float df = force_n - slope_force_[oldest];
+  if (dx >= 10 && df > 0.0f) s = std::fmax(s, df / static_cast<float>(dx));
+  if (s > stiffness_n_per_step_ || (s > 0.0f && dx >= 10)) stiffness_n_per_step_ = s;
+}
+
+std::int32_t GripperCore::regulate_force(std::int32_t here, std::uint32_t now) {
+  const float force = contact_force_n();
+  const float error = force_limit_n_ - force;
+  const float band = params_.force_tolerance_fraction * force_limit_n_;
+  update_stiffness(here, force);
+  if (stiffness_n_per_step_ <= 0.0f) return profile_.advance(target_);  // no slope yet: close on
+
+  // Holding inside twice the band: stand still (no hunting on sensor noise).
+  if (state_ == State::kHolding && std::fabs(error) <= 2.0f * band && profile_.still()) return here;
+
+  float ahead = params_.force_approach_gain * error / stiffness_n_per_step_;
+  const float bound = static_cast<float>(params_.max_travel_microsteps);
+  ahead = std::fmax(-bound, std::fmin(bound, ahead));
+  std::int32_t aim = here + static_cast<std::int32_t>(ahead);
+  if (aim > target_) aim = target_;
+  if (aim < 0) aim = 0;
+  float speed = std::fabs(error) / (stiffness_n_per_step_ * params_.force_settle_time_s);
+  speed = std::fmax(1.0f, std::fmin(params_.max_speed_steps_per_s, speed));
+  profile_.configure(speed, params_.acceleration_steps_per_s2, params_.control_period_s);
+  const std::int32_t goal = profile_.advance(aim);
+
+  if (std::fabs(error) <= band && profile_.still()) {
+    if (settled_ticks_ < 0xFFFF) ++settled_ticks_;
+  } else {
+    settled_ticks_ = 0;
+  }
+  if (state_ == State::kContact && settled_ticks_ >= 10) {
+    state_ = State::kHolding;
+    if (!settled_reported_) {
+      settled_reported_ = true;
+      push(EventKind::kLimit, kNoFinger, static_cast<std::uint16_t>(LimitCode::kForceSettled), now);
+    }
+  }
+  if (state_ == State::kContact && here >= target_ && error > band && profile_.still()) {
+    state_ = State::kHolding;  // the travel ends short of the force
+    push(EventKind::kLimit, kNoFinger, static_cast<std::uint16_t>(LimitCode::kTravelEnd), now);
+  }
+  return goal;
 }
 
 CommandResult GripperCore::tables_replaced() {

@@ -578,3 +578,63 @@ TEST(EventRing, KeepsTheNewestAndCountsTheOverwritten) {
 
 }  // namespace
 }  // namespace ropegrip::firmware::core
+
+namespace ropegrip::firmware::core {
+namespace {
+
+float mean_true_force(const FakeHal& hal) {
+  return (hal.true_force(0) + hal.true_force(1) + hal.true_force(2)) / 3.0f;
+}
+
+TEST(GripperCoreForceControl, ClosesToTheTargetHoldsItAndBacksOffWhenTheObjectPushesBack) {
+  CoreParams p = test_params();
+  p.heartbeat_timeout_ms = 0;
+  Rig r(p);
+  r.hal.contact_rad[0] = r.hal.contact_rad[1] = r.hal.contact_rad[2] = 0.050f;
+  r.core.boot(r.tables);
+  const float target = 1.5f;
+  ASSERT_EQ(r.core.start_grasp(GraspMode::kForceControl, 0, target), CommandResult::kOk);
+  ASSERT_GT(r.run_until(State::kHolding), 0);
+  bool settled = false;
+  for (const Event& e : r.drain())
+    settled = settled || (e.kind == EventKind::kLimit &&
+                          e.code == static_cast<std::uint16_t>(LimitCode::kForceSettled));
+  EXPECT_TRUE(settled);
+  EXPECT_NEAR(r.core.contact_force_n(), target, 0.02f * target);
+  EXPECT_NEAR(mean_true_force(r.hal), target, 0.05f * target);
+  const std::int32_t held = r.hal.position;
+
+  // The object swells (the same turn now means 30 % more force): the drive
+  // backs off until the force is back at the target.
+  for (float& s : r.hal.slope) s *= 1.3f;
+  for (int k = 0; k < 3000; ++k) r.tick();
+  EXPECT_LT(r.hal.position, held);
+  EXPECT_EQ(r.core.state(), State::kHolding);
+  EXPECT_NEAR(r.core.contact_force_n(), target, 0.02f * target);
+
+  // It shrinks again: the drive closes back in.
+  const std::int32_t backed = r.hal.position;
+  for (float& s : r.hal.slope) s /= 1.5f;
+  for (int k = 0; k < 3000; ++k) r.tick();
+  EXPECT_GT(r.hal.position, backed);
+  EXPECT_NEAR(r.core.contact_force_n(), target, 0.02f * target);
+  EXPECT_TRUE(r.hal.enabled);
+}
+
+TEST(GripperCoreForceControl, ATargetBeyondTheTravelEndsInHoldingWithATravelLimit) {
+  CoreParams p = test_params();
+  p.max_travel_microsteps = 3000;
+  Rig r(p);
+  r.hal.contact_rad[0] = r.hal.contact_rad[1] = r.hal.contact_rad[2] = 0.050f;
+  r.core.boot(r.tables);
+  ASSERT_EQ(r.core.start_grasp(GraspMode::kForceControl, 0, 500.0f), CommandResult::kOk);
+  ASSERT_GT(r.run_until(State::kHolding), 0);
+  EXPECT_EQ(r.hal.position, 3000);
+  const std::vector<Event> ev = r.drain();
+  EXPECT_TRUE(has_event(ev, EventKind::kLimit, static_cast<std::uint16_t>(LimitCode::kTravelEnd)));
+  EXPECT_FALSE(
+      has_event(ev, EventKind::kLimit, static_cast<std::uint16_t>(LimitCode::kForceSettled)));
+}
+
+}  // namespace
+}  // namespace ropegrip::firmware::core

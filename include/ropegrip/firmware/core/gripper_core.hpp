@@ -30,7 +30,7 @@ enum class State : std::uint8_t {
 const char* to_string(State state);
 
 // Values equal to protocol::GraspMode.
-enum class GraspMode : std::uint8_t { kToStepTarget = 0, kToForceLimit = 1 };
+enum class GraspMode : std::uint8_t { kToStepTarget = 0, kToForceLimit = 1, kForceControl = 2 };
 
 // Fault codes (the `code` of a kFault event).
 enum class FaultCode : std::uint16_t {
@@ -47,8 +47,9 @@ const char* to_string(FaultCode code);
 
 // Codes of a kLimit event.
 enum class LimitCode : std::uint16_t {
-  kForceLimit = 0,  // the mean force of the fingers in contact reached the limit
-  kTravelEnd = 1,   // force-limit mode: the travel bound was reached first
+  kForceLimit = 0,    // the mean force of the fingers in contact reached the limit
+  kTravelEnd = 1,     // force-limit or force-control mode: the travel bound was reached first
+  kForceSettled = 2,  // force control: the force is within the tolerance of the target
 };
 
 // Values equal to protocol::EventKind.
@@ -90,6 +91,12 @@ struct CoreParams {
   // Closing waits until the sensing has had this many still readings since
   // idle began; at least the tables' baseline_readings (its free baseline).
   std::uint16_t baseline_ticks = 0;
+  // Force control (docs/firmware.md §2): settled within this fraction of the
+  // target; each tick aims gain · (target − force) / stiffness ahead, at a
+  // speed that would close the error in settle_time_s.
+  float force_tolerance_fraction = 0.01f;
+  float force_settle_time_s = 0.1f;
+  float force_approach_gain = 0.7f;
 };
 
 // Homing searches this far (max travel + a quarter) before it gives up.
@@ -114,6 +121,8 @@ class GripperCore {
   // Only from idle. kToStepTarget: close to target (1 … max travel) and
   // hold. kToForceLimit: close (target ≤ 0: max travel) until the mean
   // model-method force of the fingers in contact reaches force_limit_n.
+  // kForceControl: close to force_limit_n and hold it there, closing further
+  // or backing off as the force estimate asks (target: the travel bound).
   // speed_steps_per_s: closing speed, 0 = params' max speed (more is refused).
   CommandResult start_grasp(GraspMode mode, std::int32_t target_microsteps, float force_limit_n,
                             float speed_steps_per_s = 0.0f);
@@ -159,6 +168,10 @@ class GripperCore {
   // The drive position the HAL sees: the core's position + origin_.
   void command(std::int32_t goal);
   std::uint16_t baseline_ticks() const;
+  // Force control: the drive goal this tick (closing, contact or holding).
+  std::int32_t regulate_force(std::int32_t here, std::uint32_t now);
+  // N per microstep near the current force, from the recent force rise.
+  void update_stiffness(std::int32_t here, float force_n);
   void push(EventKind kind, std::uint8_t finger, std::uint16_t code, std::uint32_t now);
   bool supervise(std::uint32_t now);  // false: entered the safe state
   bool params_ok() const;
@@ -189,6 +202,17 @@ class GripperCore {
   std::uint16_t codes_[kFingerCount] = {};
   std::uint16_t last_code_[kFingerCount] = {};
   std::uint16_t same_ticks_[kFingerCount] = {};
+
+  // Force control.
+  static constexpr int kSlopeWindow = 32;
+  std::int32_t slope_position_[kSlopeWindow] = {};
+  float slope_force_[kSlopeWindow] = {};
+  int slope_count_ = 0;
+  int slope_head_ = 0;
+  std::int32_t contact_position_ = 0;
+  float stiffness_n_per_step_ = 0.0f;  // 0: not measured yet
+  std::uint16_t settled_ticks_ = 0;
+  bool settled_reported_ = false;
 };
 
 }  // namespace ropegrip::firmware::core

@@ -9,16 +9,19 @@
 namespace ropegrip::firmware::core {
 
 enum class ParamId : std::uint16_t {
-  kMaxSpeedStepsPerS = 1,       // closing/opening speed bound, microsteps/s
-  kAccelerationStepsPerS2 = 2,  // microsteps/s²
-  kMaxTravelMicrosteps = 3,     // closing bound from the open limit
-  kStuckTicks = 4,              // sensor-stuck fault after this many ticks (0 off)
-  kHeartbeatTimeoutMs = 5,      // link-lost fault while not idle (0 off)
-  kHomingSpeedStepsPerS = 6,    // speed of the search for the open-limit switch
-  kBaselineTicks = 7,           // least idle readings before closing (≥ the tables')
-  kTelemetryEveryTicks = 8,     // telemetry period in control ticks (0 none); the link's
-  kControlPeriodS = 9,          // read-only: the control tick
-  kMicrostepsPerMm = 10,        // read-only: from the sensing tables
+  kMaxSpeedStepsPerS = 1,        // closing/opening speed bound, microsteps/s
+  kAccelerationStepsPerS2 = 2,   // microsteps/s²
+  kMaxTravelMicrosteps = 3,      // closing bound from the open limit
+  kStuckTicks = 4,               // sensor-stuck fault after this many ticks (0 off)
+  kHeartbeatTimeoutMs = 5,       // link-lost fault while not idle (0 off)
+  kHomingSpeedStepsPerS = 6,     // speed of the search for the open-limit switch
+  kBaselineTicks = 7,            // least idle readings before closing (≥ the tables')
+  kTelemetryEveryTicks = 8,      // telemetry period in control ticks (0 none); the link's
+  kControlPeriodS = 9,           // read-only: the control tick
+  kMicrostepsPerMm = 10,         // read-only: from the sensing tables
+  kForceToleranceFraction = 11,  // force control: settled within this fraction of the target
+  kForceSettleTimeS = 12,        // force control: time constant of the approach
+  kForceApproachGain = 13,       // force control: fraction of the predicted travel aimed at
 };
 
 struct ParamInfo {
@@ -45,6 +48,9 @@ inline constexpr ParamInfo kParams[] = {
     {ParamId::kTelemetryEveryTicks, "telemetry_every_ticks", "ticks", 0.0f, 65535.0f, true, true},
     {ParamId::kControlPeriodS, "control_period_s", "s", 0.0f, 1.0f, false, false},
     {ParamId::kMicrostepsPerMm, "microsteps_per_mm", "microsteps/mm", 0.0f, 1e6f, false, false},
+    {ParamId::kForceToleranceFraction, "force_tolerance_fraction", "1", 0.001f, 0.5f, false, true},
+    {ParamId::kForceSettleTimeS, "force_settle_time_s", "s", 0.005f, 10.0f, false, true},
+    {ParamId::kForceApproachGain, "force_approach_gain", "1", 0.05f, 1.0f, false, true},
 };
 inline constexpr int kParamCount = sizeof kParams / sizeof kParams[0];
 
