@@ -41,5 +41,6 @@ add_subdirectory(model)
 add_subdirectory(cli)
 add_subdirectory(twin)
 add_subdirectory(experiment)
+add_subdirectory(calibration)
 add_subdirectory(firmware/ports/sil)  # the virtual gripper: core + twin on a pty
 add_subdirectory(studio/charts)  # Qt 6 Widgets + Charts

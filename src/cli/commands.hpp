@@ -66,9 +66,19 @@ struct ExperimentOptions {
   double object_stiffness_n_per_mm = 0.0;
   int threads = 2;
   bool json = false;
+  bool calibrate = false;
   std::string out_dir;
 };
 int run_experiment(const ExperimentOptions& options);
+
+struct CalibrateOptions {
+  ConfigSource source;
+  std::vector<std::string> logs;
+  std::string out_path;
+  int threads = 2;
+  bool json = false;
+};
+int run_calibrate(const CalibrateOptions& options);
 // Figs. 7–9 of every case as PNG (the studio's chart code).
 void write_experiment_figures(const std::filesystem::path& dir,
                               const experiment::ExperimentResult& result);

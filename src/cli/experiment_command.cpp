@@ -9,8 +9,10 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "commands.hpp"
+#include "ropegrip/calibration/calibration.hpp"
 #include "ropegrip/experiment/experiment.hpp"
 #include "ropegrip/model/angles.hpp"
 
@@ -145,6 +147,12 @@ int run_experiment(const ExperimentOptions& o) {
   }
   const MethodScore paper = r.paper.score();
   const MethodScore model = r.model.score();
+  std::optional<calibration::CalibratedExperiment> cal;
+  if (o.calibrate) {
+    if (tty && !o.json)
+      std::fprintf(stderr, "experiment: calibrating on a separate set of grasps\n");
+    cal = calibration::calibrate_experiment(config, options, r);
+  }
 
   if (!out_dir.empty()) {
     for (const CaseResult& c : r.cases) {
@@ -158,8 +166,15 @@ int run_experiment(const ExperimentOptions& o) {
 
   if (o.json) {
     json cases = json::array();
-    for (const CaseResult& c : r.cases) {
-      for (const auto& [method, sums] : {std::pair{"paper", &c.paper}, {"model", &c.model}}) {
+    for (size_t k = 0; k < r.cases.size(); ++k) {
+      const CaseResult& c = r.cases[k];
+      std::vector<std::pair<const char*, const experiment::ScoreSums*>> methods{
+          {"paper", &c.paper}, {"model", &c.model}};
+      if (cal) {
+        methods.push_back({"paper_calibrated", &cal->paper[k]});
+        methods.push_back({"model_calibrated", &cal->model[k]});
+      }
+      for (const auto& [method, sums] : methods) {
         json row = score_json(sums->score());
         row["diameter_mm"] = c.diameter_mm;
         row["node"] = c.node;
@@ -176,6 +191,19 @@ int run_experiment(const ExperimentOptions& o) {
         {"overall", {{"paper", score_json(paper)}, {"model", score_json(model)}}},
         {"tables_seconds", r.tables_seconds},
         {"grasps_seconds", r.grasps_seconds}};
+    if (cal) {
+      doc["overall"]["paper_calibrated"] = score_json(cal->paper_overall.score());
+      doc["overall"]["model_calibrated"] = score_json(cal->model_overall.score());
+      doc["calibration"] = {{"modulus_factor", cal->fit.factor},
+                            {"modulus_factor_stderr", cal->fit.factor_stderr},
+                            {"modulus_mpa", cal->fit.modulus_mpa},
+                            {"config_modulus_mpa", config.material.youngs_modulus_mpa},
+                            {"diameters_mm", cal->calibration_diameters_mm},
+                            {"nodes", cal->calibration_nodes},
+                            {"samples", cal->fit.samples},
+                            {"iterations", cal->fit.iterations},
+                            {"seconds", cal->seconds}};
+    }
     std::cout << doc.dump(2) << "\n";
     return 0;
   }
@@ -193,10 +221,24 @@ int run_experiment(const ExperimentOptions& o) {
     std::snprintf(label, sizeof label, "D%.0f node %d", c.diameter_mm, c.node);
     print_row(label, "paper", c.paper.score());
     print_row(label, "model", c.model.score());
+    if (cal) {
+      const size_t k = static_cast<size_t>(&c - r.cases.data());
+      print_row(label, "paper+c", cal->paper[k].score());
+      print_row(label, "model+c", cal->model[k].score());
+    }
   }
   std::printf("\n");
   print_row("overall", "paper", paper);
   print_row("overall", "model", model);
+  if (cal) {
+    print_row("overall", "paper+c", cal->paper_overall.score());
+    print_row("overall", "model+c", cal->model_overall.score());
+    std::printf(
+        "\n+c: calibrated on %zu other grasps (D 85/95 mm, nodes 12/13/14): modulus %.3f MPa = "
+        "%.4f +- %.4f x the config's %.3f MPa (%.1f s)\n",
+        cal->calibration_diameters_mm.size() * cal->calibration_nodes.size(), cal->fit.modulus_mpa,
+        cal->fit.factor, cal->fit.factor_stderr, config.material.youngs_modulus_mpa, cal->seconds);
+  }
   std::printf("\ntables %.1f s, grasps %.1f s (%d threads)\n", r.tables_seconds, r.grasps_seconds,
               o.threads);
   if (!out_dir.empty()) std::printf("wrote %s\n", out_dir.string().c_str());

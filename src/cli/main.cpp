@@ -96,6 +96,19 @@ int main(int argc, char** argv) {
   experiment_cmd->add_flag("--json", exp.json, "print one JSON document on stdout");
   experiment_cmd->add_option("--out", exp.out_dir,
                              "write each grasp's CSV and the Figs. 7-9 PNGs here");
+  experiment_cmd->add_flag("--calibrate", exp.calibrate,
+                           "also fit the modulus on separate grasps and score again");
+
+  cli::CalibrateOptions cal;
+  auto* calibrate_cmd = app.add_subcommand(
+      "calibrate", "fit the TPU modulus to recorded grasps with a reference force");
+  add_config_options(*calibrate_cmd, cal.source);
+  calibrate_cmd->add_option("logs", cal.logs, "grasp CSV files (simulate, experiment or studio)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  calibrate_cmd->add_option("--out", cal.out_path, "write the calibrated config (TOML) here");
+  calibrate_cmd->add_option("--threads", cal.threads, "worker threads")->check(CLI::Range(1, 64));
+  calibrate_cmd->add_flag("--json", cal.json, "print one JSON document on stdout");
 
   cli::TablesOptions tab;
   auto* tables_cmd = app.add_subcommand(
@@ -148,6 +161,7 @@ int main(int argc, char** argv) {
     if (*solve_cmd) return cli::run_solve(solve_options);
     if (*simulate_cmd) return cli::run_simulate(sim);
     if (*experiment_cmd) return cli::run_experiment(exp);
+    if (*calibrate_cmd) return cli::run_calibrate(cal);
     if (*tables_cmd) return cli::run_tables(tab);
   } catch (const model::ConfigError& e) {
     std::cerr << "ropegrip: " << e.what() << "\n";

@@ -130,6 +130,33 @@ TEST(Cli, SimulateWritesOneCsvRowPerTick) {
   EXPECT_GT(j["fingers"][0]["final_force_n"].get<double>(), 9.9);
 }
 
+TEST(Cli, CalibrateFitsTheModulusFromSimulatedLogsAndWritesACheckedConfig) {
+  // Two grasps of a twin whose TPU is 15 % stiffer than the config.
+  std::string logs;
+  for (const char* args : {"--diameter-mm 85 --contact-node 12 --seed 11",
+                           "--diameter-mm 95 --contact-node 14 --seed 12"}) {
+    const std::string csv = ::testing::TempDir() + "/cal_" + std::to_string(logs.size()) + ".csv";
+    const CliRun sim = run(std::string("simulate --modulus-error 0.15 ") + args + " --out " + csv);
+    ASSERT_EQ(sim.status, 0) << sim.err;
+    logs += " " + csv;
+  }
+  const std::string out = ::testing::TempDir() + "/calibrated.toml";
+  const CliRun r = run("calibrate" + logs + " --json --out " + out);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(j["modulus_factor"].get<double>(), 1.15, 0.02 * 1.15);
+  EXPECT_LT(j["mean_rel_error_after"].get<double>(),
+            0.5 * j["mean_rel_error_before"].get<double>());
+  EXPECT_EQ(j["finger_factors"].size(), 6u);
+  const CliRun check = run("config --check " + out);
+  EXPECT_EQ(check.status, 0) << check.err;
+  std::ifstream in(out);
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_NE(text.str().find("# Calibrated by `ropegrip calibrate`"), std::string::npos);
+  EXPECT_NE(text.str().find("# Printed TPU spans"), std::string::npos);  // comments kept
+}
+
 TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
   struct Case {
     std::string args;
@@ -161,7 +188,15 @@ TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
       {"model --preset nope", "preset 'nope' does not exist"},
       {"frobnicate",
        "unknown subcommand 'frobnicate' (expected one of: config, model, solve, simulate, "
-       "experiment, tables)"},
+       "experiment, calibrate, tables)"},
+      {"calibrate /nonexistent.csv", "/nonexistent.csv"},
+      {"calibrate " + write_temp("no_ref.csv", "time_s,microsteps,f1_adc_code\n0,0,2048\n"),
+       "no_ref.csv line 1: no column 'f1_reference_force_n' in the header"},
+      {"calibrate " + write_temp("bad_code.csv",
+                                 "time_s,microsteps,f1_adc_code,f1_reference_force_n,f2_adc_code,"
+                                 "f2_reference_force_n,f3_adc_code,f3_reference_force_n\n"
+                                 "0,0,2048,0,2048,0,2048,0\n0.001,0,20x8,0,2048,0,2048,0\n"),
+       "bad_code.csv line 3, column f1_adc_code: '20x8' is not a finite number"},
       {"experiment --nodes 9", "--nodes: node 9 is not on the contact flank"},
       {"experiment --diameters-mm -5", "--diameters-mm"},
       {"experiment --modulus-error -2", "--modulus-error -2"},

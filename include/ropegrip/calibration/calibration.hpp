@@ -1,0 +1,81 @@
+// Calibration of the estimator's gripper config from recorded grasps with a
+// reference force (issue 8 item 1; docs/calibration.md): printed TPU spans
+// 24–250 MPa, so the config's modulus is the largest error a user meets.
+// For a given deformed shape every internal force of a linear-elastic frame
+// is proportional to E, so the reference force over the model's estimate
+// is the modulus factor, to the rope tension's share (refined by iterating).
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "ropegrip/experiment/experiment.hpp"
+#include "ropegrip/model/gripper_config.hpp"
+#include "ropegrip/twin/gripper_twin.hpp"
+
+namespace ropegrip::calibration {
+
+// One recorded grasp: what the MCU saw each tick (time, microsteps, ADC
+// codes, in `run`; the twin's truth fields stay 0) and the object's
+// reference force sensor per finger.
+struct RecordedGrasp {
+  std::string source;  // file name, for messages
+  twin::GraspRun run;
+  std::vector<std::array<double, twin::kFingerCount>> reference_force_n;
+};
+
+// Reads a grasp CSV: `ropegrip simulate --out`, `ropegrip experiment --out`
+// or a studio recording. Needs the columns time_s, microsteps, fK_adc_code
+// and fK_reference_force_n (K = 1, 2, 3); others are ignored, and so are
+// lines starting with '#'. Throws std::invalid_argument naming the file,
+// line, column and value on any defect.
+RecordedGrasp read_grasp_csv(const std::string& path);
+
+// A twin run cut down to what a user records (the MCU's signals and the
+// reference sensor); the truth is dropped.
+RecordedGrasp recorded_grasp(const twin::GraspRun& run, const std::string& source);
+
+struct ModulusFit {
+  double factor = 1.0;                 // E_fit / E_config
+  double factor_stderr = 0.0;          // standard error, from the spread of the per-finger factors
+  double modulus_mpa = 0.0;            // the fitted E
+  std::vector<double> finger_factors;  // one per grasp × finger, the last iteration
+  long samples = 0;                    // used in the fit (reference above 5 % of its peak)
+  double rms_residual_before_n = 0.0;  // reference − estimate, with the config's E
+  double rms_residual_after_n = 0.0;   // … with the fitted E
+  double mean_rel_before = 0.0;        // |estimate − reference| / reference
+  double mean_rel_after = 0.0;
+  int iterations = 0;
+};
+
+// Least-squares fit of the TPU modulus: estimates each grasp with tables
+// built from the config at the current E, fits F_ref ≈ a · F̂, scales E by a,
+// and repeats until a changes by less than 10⁻⁴ (at most 5 times). Throws
+// std::invalid_argument without usable samples.
+ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
+                       int threads = 2);
+
+// `config_text` (the TOML the config came from) with material.youngs_modulus_mpa
+// set to `modulus_mpa` and a comment on how it was found; comments and the
+// other keys stay as they were. The result is parsed back and checked.
+std::string calibrated_config_text(const std::string& config_text, const std::string& source,
+                                   const ModulusFit& fit);
+
+// `ropegrip experiment --calibrate`: a separate set of calibration grasps on
+// the same twin (diameters 85 and 95 mm × first contact at nodes 12, 13, 14,
+// other seeds), the modulus fitted on them, and the experiment's grasps
+// estimated and scored again with tables from the calibrated config.
+struct CalibratedExperiment {
+  ModulusFit fit;
+  std::vector<double> calibration_diameters_mm{85.0, 95.0};
+  std::vector<int> calibration_nodes{12, 13, 14};
+  std::vector<experiment::ScoreSums> paper, model;  // per case, as result.cases
+  experiment::ScoreSums paper_overall, model_overall;
+  double seconds = 0.0;
+};
+CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
+                                          const experiment::ExperimentOptions& options,
+                                          const experiment::ExperimentResult& uncalibrated);
+
+}  // namespace ropegrip::calibration

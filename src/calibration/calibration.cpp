@@ -1,0 +1,318 @@
+#include "ropegrip/calibration/calibration.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "ropegrip/experiment/experiment.hpp"
+#include "ropegrip/sensing/offline/table_generator.hpp"
+
+namespace ropegrip::calibration {
+namespace {
+
+std::vector<std::string> split_csv(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) out.push_back(cell);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+struct Where {
+  const std::string& path;
+  long line;
+};
+
+[[noreturn]] void fail(const Where& w, const std::string& column, const std::string& message) {
+  throw std::invalid_argument(w.path + " line " + std::to_string(w.line) +
+                              (column.empty() ? "" : ", column " + column) + ": " + message);
+}
+
+double number(const Where& w, const std::string& column, const std::string& text) {
+  try {
+    std::size_t used = 0;
+    const double v = std::stod(text, &used);
+    if (used == text.size() && std::isfinite(v)) return v;
+  } catch (const std::exception&) {
+  }
+  fail(w, column, "'" + text + "' is not a finite number");
+}
+
+}  // namespace
+
+RecordedGrasp read_grasp_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::invalid_argument(path + ": cannot read the file");
+  RecordedGrasp g;
+  g.source = path;
+  std::string line;
+  long line_no = 0;
+  std::vector<std::string> header;
+  int col_time = -1, col_steps = -1;
+  std::array<int, twin::kFingerCount> col_adc{-1, -1, -1}, col_ref{-1, -1, -1};
+  double last_time = -1.0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || line[0] == '#') continue;
+    const std::vector<std::string> cells = split_csv(line);
+    const Where w{path, line_no};
+    if (header.empty()) {
+      header = cells;
+      const auto find = [&](const std::string& name) {
+        const auto it = std::find(header.begin(), header.end(), name);
+        if (it == header.end()) fail(w, "", "no column '" + name + "' in the header");
+        return static_cast<int>(it - header.begin());
+      };
+      col_time = find("time_s");
+      col_steps = find("microsteps");
+      for (int i = 0; i < twin::kFingerCount; ++i) {
+        const std::string f = "f" + std::to_string(i + 1) + "_";
+        col_adc[static_cast<std::size_t>(i)] = find(f + "adc_code");
+        col_ref[static_cast<std::size_t>(i)] = find(f + "reference_force_n");
+      }
+      continue;
+    }
+    if (cells.size() != header.size()) {
+      fail(
+          w, "",
+          std::to_string(cells.size()) + " cells, the header has " + std::to_string(header.size()));
+    }
+    twin::TwinSample s;
+    s.time_s = number(w, "time_s", cells[static_cast<std::size_t>(col_time)]);
+    if (!(s.time_s > last_time)) fail(w, "time_s", "time does not increase");
+    last_time = s.time_s;
+    const double steps = number(w, "microsteps", cells[static_cast<std::size_t>(col_steps)]);
+    if (steps != std::floor(steps) || std::fabs(steps) > 1e9)
+      fail(w, "microsteps",
+           "'" + cells[static_cast<std::size_t>(col_steps)] +
+               "' is not a whole number of microsteps");
+    s.microsteps = static_cast<long>(steps);
+    std::array<double, twin::kFingerCount> ref{};
+    for (int i = 0; i < twin::kFingerCount; ++i) {
+      const auto f = static_cast<std::size_t>(i);
+      const std::string name = "f" + std::to_string(i + 1) + "_";
+      const double code = number(w, name + "adc_code", cells[static_cast<std::size_t>(col_adc[f])]);
+      if (code != std::floor(code) || code < 0.0 || code > 65535.0)
+        fail(w, name + "adc_code",
+             "'" + cells[static_cast<std::size_t>(col_adc[f])] + "' is not an ADC code 0 … 65535");
+      s.fingers[f].adc_code = static_cast<std::uint32_t>(code);
+      ref[f] = number(w, name + "reference_force_n", cells[static_cast<std::size_t>(col_ref[f])]);
+    }
+    g.run.samples.push_back(s);
+    g.reference_force_n.push_back(ref);
+  }
+  if (header.empty()) throw std::invalid_argument(path + ": empty file, no header");
+  if (g.run.samples.size() < 10)
+    throw std::invalid_argument(path + ": " + std::to_string(g.run.samples.size()) +
+                                " samples, expected a whole grasp");
+  return g;
+}
+
+RecordedGrasp recorded_grasp(const twin::GraspRun& run, const std::string& source) {
+  RecordedGrasp g;
+  g.source = source;
+  for (const twin::TwinSample& in : run.samples) {
+    twin::TwinSample s;
+    s.time_s = in.time_s;
+    s.microsteps = in.microsteps;
+    std::array<double, twin::kFingerCount> ref{};
+    for (std::size_t i = 0; i < twin::kFingerCount; ++i) {
+      s.fingers[i].adc_code = in.fingers[i].adc_code;
+      ref[i] = in.fingers[i].reference_force_n;
+    }
+    g.run.samples.push_back(s);
+    g.reference_force_n.push_back(ref);
+  }
+  return g;
+}
+
+namespace {
+
+struct Pass {
+  double sum_r = 0.0, sum_f = 0.0;  // the fit: Σ F_ref / Σ F̂
+  double sum_rf = 0.0, sum_ff = 0.0, sum_rr = 0.0;
+  double sq_residual = 0.0, rel = 0.0;
+  long n = 0;
+  std::vector<double> finger_factors;
+};
+
+// One estimate of every grasp with the tables of `config`.
+Pass estimate_all(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
+                  int threads) {
+  sensing::TableOptions options;
+  options.threads = threads;
+  const sensing::SensingTables tables = sensing::build_sensing_tables(config, options);
+  Pass p;
+  for (const RecordedGrasp& g : grasps) {
+    const experiment::GraspEstimates est = experiment::estimate_grasp(tables, g.run);
+    for (int i = 0; i < twin::kFingerCount; ++i) {
+      const auto f = static_cast<std::size_t>(i);
+      double peak = 0.0;
+      for (const auto& r : g.reference_force_n) peak = std::max(peak, r[f]);
+      double rf = 0.0, ff = 0.0, r_sum = 0.0, f_sum = 0.0;
+      for (std::size_t k = 0; k < g.run.samples.size(); ++k) {
+        const double ref = g.reference_force_n[k][f];
+        const experiment::EstimateSample& e = est[k][f];
+        // The experiment's sample rule: reference above 5 % of its peak, in contact.
+        if (!(ref > 0.05 * peak) || !e.contact) continue;
+        const double fh = e.model.force_n;
+        rf += ref * fh;
+        ff += fh * fh;
+        r_sum += ref;
+        f_sum += fh;
+        p.sum_rr += ref * ref;
+        p.sq_residual += (ref - fh) * (ref - fh);
+        p.rel += std::fabs(fh - ref) / ref;
+        ++p.n;
+      }
+      p.sum_rf += rf;
+      p.sum_ff += ff;
+      p.sum_r += r_sum;
+      p.sum_f += f_sum;
+      if (f_sum > 0.0) p.finger_factors.push_back(r_sum / f_sum);
+    }
+  }
+  return p;
+}
+
+}  // namespace
+
+ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
+                       int threads) {
+  if (grasps.empty()) throw std::invalid_argument("calibration: no grasps given");
+  ModulusFit fit;
+  model::GripperConfig current = config;
+  const double e0 = config.material.youngs_modulus_mpa;
+  double factor = 1.0;
+  Pass pass;
+  for (int it = 0; it < 5; ++it) {
+    current.material.youngs_modulus_mpa = e0 * factor;
+    pass = estimate_all(current, grasps, threads);
+    if (pass.n < 50 || pass.sum_ff <= 0.0) {
+      throw std::invalid_argument("calibration: " + std::to_string(pass.n) +
+                                  " samples in contact above 5 % of the reference peak, "
+                                  "expected at least 50 (grasps without contact?)");
+    }
+    if (it == 0) {
+      fit.rms_residual_before_n = std::sqrt(pass.sq_residual / static_cast<double>(pass.n));
+      fit.mean_rel_before = pass.rel / static_cast<double>(pass.n);
+    }
+    // The ratio of the sums, not the least-squares slope Σ F_ref F̂ / Σ F̂²:
+    // the estimate's own scatter would bias that slope low (errors in
+    // variables); zero-mean errors in either force leave the ratio alone.
+    const double step = pass.sum_r / pass.sum_f;
+    fit.iterations = it + 1;
+    factor *= step;
+    if (std::fabs(step - 1.0) < 1e-4) break;
+  }
+  // The residuals after the last scale step, from the last estimate.
+  current.material.youngs_modulus_mpa = e0 * factor;
+  pass = estimate_all(current, grasps, threads);
+  fit.factor = factor;
+  fit.modulus_mpa = e0 * factor;
+  fit.samples = pass.n;
+  fit.rms_residual_after_n = std::sqrt(pass.sq_residual / static_cast<double>(pass.n));
+  fit.mean_rel_after = pass.rel / static_cast<double>(pass.n);
+  // Each finger factor relative to the fit, scaled back to the config's E.
+  fit.finger_factors.clear();
+  for (double a : pass.finger_factors) fit.finger_factors.push_back(a * factor);
+  const double m = static_cast<double>(fit.finger_factors.size());
+  if (m >= 2.0) {
+    double mean = 0.0, var = 0.0;
+    for (double a : fit.finger_factors) mean += a / m;
+    for (double a : fit.finger_factors) var += (a - mean) * (a - mean) / (m - 1.0);
+    fit.factor_stderr = std::sqrt(var / m);
+  }
+  return fit;
+}
+
+std::string calibrated_config_text(const std::string& config_text, const std::string& source,
+                                   const ModulusFit& fit) {
+  char value[64];
+  std::snprintf(value, sizeof value, "%.4f", fit.modulus_mpa);
+  char note[256];
+  std::snprintf(note, sizeof note,
+                "# Calibrated by `ropegrip calibrate` from %zu finger grasps (%ld samples): "
+                "%.4f x the previous value, standard error %.4f.",
+                fit.finger_factors.size(), fit.samples, fit.factor, fit.factor_stderr);
+  std::istringstream in(config_text);
+  std::ostringstream out;
+  std::string line;
+  std::string section;
+  bool replaced = false;
+  while (std::getline(in, line)) {
+    std::string trimmed = line;
+    trimmed.erase(0, trimmed.find_first_not_of(" \t"));
+    if (!trimmed.empty() && trimmed[0] == '[') section = trimmed.substr(0, trimmed.find(']') + 1);
+    if (!replaced && section == "[material]" && trimmed.rfind("youngs_modulus_mpa", 0) == 0 &&
+        trimmed.find('=') != std::string::npos) {
+      out << note << "\n"
+          << "youngs_modulus_mpa = " << value << "\n";
+      replaced = true;
+      continue;
+    }
+    out << line << "\n";
+  }
+  if (!replaced) {
+    throw std::invalid_argument(source +
+                                ": no 'youngs_modulus_mpa = …' line in its [material] section to "
+                                "update (write the key on a line of its own)");
+  }
+  const std::string text = out.str();
+  const model::GripperConfig check = model::parse_gripper_config(text, source + " (calibrated)");
+  if (std::fabs(check.material.youngs_modulus_mpa - std::stod(value)) > 1e-9)
+    throw std::logic_error("calibrated config: the modulus did not round-trip");
+  return text;
+}
+
+CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
+                                          const experiment::ExperimentOptions& o,
+                                          const experiment::ExperimentResult& uncalibrated) {
+  const auto start = std::chrono::steady_clock::now();
+  CalibratedExperiment out;
+  // The twin as the experiment ran it (the same overrides).
+  model::GripperConfig twin_config = config;
+  if (o.final_force_n > 0.0) twin_config.grasp.final_force_n = o.final_force_n;
+  if (o.noise_lsb >= 0.0) twin_config.sensor.noise_lsb = o.noise_lsb;
+  std::vector<RecordedGrasp> grasps;
+  std::uint64_t k = 0;
+  for (double d : out.calibration_diameters_mm) {
+    for (int node : out.calibration_nodes) {
+      twin::GraspCase g;
+      g.diameter_mm = d;
+      g.contact_node = node;
+      g.seed = o.seed * 1000003ull + 500000ull + k++;  // not one of the experiment's draws
+      g.modulus_error = o.modulus_error;
+      g.object_stiffness_n_per_mm = o.object_stiffness_n_per_mm;
+      grasps.push_back(recorded_grasp(
+          twin::simulate_grasp(twin_config, g),
+          "calibration grasp D" + std::to_string(d) + " node " + std::to_string(node)));
+    }
+  }
+  out.fit = fit_modulus(twin_config, grasps, o.threads);
+  model::GripperConfig calibrated = twin_config;
+  calibrated.material.youngs_modulus_mpa = out.fit.modulus_mpa;
+  sensing::TableOptions options;
+  options.threads = o.threads;
+  const sensing::SensingTables tables = sensing::build_sensing_tables(calibrated, options);
+  for (const experiment::CaseResult& c : uncalibrated.cases) {
+    const experiment::GraspEstimates est = experiment::estimate_grasp(tables, c.run);
+    experiment::ScoreSums paper, model;
+    experiment::score_grasp(tables, c.run, est, &paper, &model);
+    out.paper.push_back(paper);
+    out.model.push_back(model);
+    out.paper_overall.add(paper);
+    out.model_overall.add(model);
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+}  // namespace ropegrip::calibration

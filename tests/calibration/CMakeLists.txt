@@ -1,0 +1,1 @@
+ropegrip_test(calibration_test SOURCES calibration_test.cpp DEPS ropegrip_calibration)

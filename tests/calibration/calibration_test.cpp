@@ -1,0 +1,109 @@
+// Calibration of the modulus (issue 8 item 1): a twin 15 % stiffer than the
+// config is recovered, and the model method's error comes back to that of
+// the exact config; the config is rewritten without losing its comments.
+#include "ropegrip/calibration/calibration.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <string>
+
+#include "ropegrip/experiment/experiment.hpp"
+
+namespace ropegrip::calibration {
+namespace {
+
+TEST(Calibration, AModulusFifteenPercentOffIsRecoveredAndTheErrorIsBackToTheExactConfigs) {
+  const model::GripperConfig config = model::load_preset("paper");
+  experiment::ExperimentOptions o;
+  // The paper's nine cases (the issue's acceptance is on the experiment).
+  o.modulus_error = 0.15;
+  const experiment::ExperimentResult off = experiment::run_experiment(config, o);
+  const CalibratedExperiment cal = calibrate_experiment(config, o, off);
+  o.modulus_error = 0.0;
+  const experiment::ExperimentResult exact = experiment::run_experiment(config, o);
+
+  const double before = off.model.score().mean_rel_error;
+  const double after = cal.model_overall.score().mean_rel_error;
+  const double exact_error = exact.model.score().mean_rel_error;
+  std::printf(
+      "modulus factor %.4f +- %.4f (twin 1.15); model error %.2f %% -> %.2f %% (exact "
+      "config %.2f %%)\n",
+      cal.fit.factor, cal.fit.factor_stderr, 100.0 * before, 100.0 * after, 100.0 * exact_error);
+  EXPECT_NEAR(cal.fit.factor, 1.15, 0.02 * 1.15);
+  EXPECT_GT(cal.fit.factor_stderr, 0.0);
+  EXPECT_GT(before, 0.08);
+  EXPECT_LE(after, exact_error + 0.005);
+  EXPECT_EQ(cal.model.size(), off.cases.size());
+}
+
+TEST(Calibration, TheConfigTextKeepsItsCommentsAndRefusesAMissingKey) {
+  ModulusFit fit;
+  fit.factor = 1.2;
+  fit.modulus_mpa = 42.0;
+  fit.finger_factors = {1.19, 1.21};
+  const std::string text(model::preset_text("paper"));
+  const std::string out = calibrated_config_text(text, "preset:paper", fit);
+  EXPECT_EQ(model::parse_gripper_config(out, "t").material.youngs_modulus_mpa, 42.0);
+  EXPECT_NE(out.find("# Printed TPU spans"), std::string::npos);
+  EXPECT_NE(out.find("1.2000 x the previous value"), std::string::npos);
+  const std::string inline_table = "material = { youngs_modulus_mpa = 35.0 }\n";
+  EXPECT_THROW(
+      {
+        try {
+          calibrated_config_text(inline_table, "mine.toml", fit);
+        } catch (const std::invalid_argument& e) {
+          EXPECT_NE(std::string(e.what()).find("mine.toml: no 'youngs_modulus_mpa"),
+                    std::string::npos);
+          throw;
+        }
+      },
+      std::invalid_argument);
+}
+
+TEST(Calibration, GraspLogsAreReadByColumnNameAndDefectsAreNamed) {
+  const std::string dir = ::testing::TempDir();
+  const std::string header =
+      "# recorded by a test\ntime_s,microsteps,f1_adc_code,f1_reference_force_n,f2_adc_code,"
+      "f2_reference_force_n,f3_adc_code,f3_reference_force_n,extra\n";
+  std::string rows;
+  for (int k = 0; k < 12; ++k)
+    rows +=
+        std::to_string(0.001 * k) + "," + std::to_string(4 * k) + ",2048,0.5,2049,0.25,2050,0,x\n";
+  const auto write = [&](const std::string& name, const std::string& text) {
+    const std::string path = dir + "/" + name;
+    std::ofstream(path) << text;
+    return path;
+  };
+  const RecordedGrasp g = read_grasp_csv(write("ok.csv", header + rows));
+  ASSERT_EQ(g.run.samples.size(), 12u);
+  EXPECT_EQ(g.run.samples[3].microsteps, 12);
+  EXPECT_EQ(g.run.samples[3].fingers[1].adc_code, 2049u);
+  EXPECT_EQ(g.reference_force_n[3][1], 0.25);
+  EXPECT_EQ(g.run.samples[3].fingers[1].true_force_n, 0.0);  // nothing of the truth
+
+  const auto message = [&](const std::string& name, const std::string& text) {
+    try {
+      read_grasp_csv(write(name, text));
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message("short.csv", header + rows.substr(0, rows.find('\n') + 1)).find("1 samples"),
+            std::string::npos);
+  EXPECT_NE(message("cells.csv", header + "0,0,1\n").find("cells.csv line 3: 3 cells"),
+            std::string::npos);
+  EXPECT_NE(message("time.csv", header + "0.1,0,1,0,1,0,1,0,x\n0.1,0,1,0,1,0,1,0,x\n")
+                .find("line 4, column time_s: time does not increase"),
+            std::string::npos);
+  EXPECT_NE(message("code.csv", header + "0,0,70000,0,1,0,1,0,x\n")
+                .find("column f1_adc_code: '70000' is not an ADC code"),
+            std::string::npos);
+  EXPECT_NE(message("steps.csv", header + "0,1.5,1,0,1,0,1,0,x\n").find("microsteps"),
+            std::string::npos);
+  EXPECT_NE(message("empty.csv", "").find("empty file"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace ropegrip::calibration
