@@ -12,10 +12,13 @@ for preset in host-release host-asan; do
   cmake --build --preset "$preset"
   ctest --preset "$preset"
 done
-# Cross-compile the MCU-portable libraries for the STM32F103 (no tests to run).
+# Cross-compile the MCU-portable libraries and the STM32F103 image (.elf,
+# .bin, .hex); the build fails if malloc/new would link or the image is over
+# its 48 KB flash budget. Then its memory once more, at the end of the log.
 echo "== firmware-arm-cortex-m3"
 cmake --preset firmware-arm-cortex-m3 >/dev/null
 cmake --build --preset firmware-arm-cortex-m3
+cmake --build --preset firmware-arm-cortex-m3 --target ropegrip-stm32f103-memory-report
 # The protocol decoder under libFuzzer for a short run (issue 5): any crash,
 # sanitizer report or bad frame it accepts fails the run.
 echo "== fuzz"

@@ -1,7 +1,7 @@
 # MCU-portable components: freestanding-friendly C++ only (<cstdint>, <cmath>,
 # <array>, ...; no Eigen, heap, exceptions or I/O). They build on the host and
 # are cross-compiled for the STM32F103 by the firmware-arm-cortex-m3 preset.
-set(ropegrip_mcu_dirs sensing protocol firmware/core)
+set(ropegrip_mcu_dirs sensing protocol firmware/core firmware/ports/stm32f103)
 foreach(dir IN LISTS ropegrip_mcu_dirs)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
