@@ -79,6 +79,13 @@ struct GripperTwin::Finger {
   // At rest the finger does not move, so its clearance shrinks by at most
   // the object's travel: a lower bound, made exact when it reaches zero.
   double clearance_bound_mm = -1.0;
+  // A compliant object: the surface under this finger has given way by
+  // give_mm along give_dir (finger frame, into the object), F = k · give.
+  double give_mm = 0.0;
+  Eigen::Vector2d give_dir = Eigen::Vector2d::Zero();
+  double give_slope_n_per_mm = 1.0;  // −dF/d(give) at the last solve, for the next
+  double last_give_step_mm = 0.0;    // the give's change over the last tick
+  double give_previous_mm = 0.0;     // the give at the end of the last tick
 };
 
 GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& grasp)
@@ -136,8 +143,6 @@ GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& gr
     const std::uint64_t reference_seed = draw.next_u64();
     fingers_.push_back(std::make_unique<Finger>(design_, t, sensor_seed, reference_seed));
     Finger& f = *fingers_.back();
-    if (grasp.object_stiffness_n_per_mm > 0.0)
-      f.contact.set_stiffness(grasp.object_stiffness_n_per_mm);
     f.contact.set_friction(grasp.friction_coefficient >= 0.0 ? grasp.friction_coefficient
                                                              : config.twin.friction_coefficient);
     // Rest: the rope tension alone deforms the finger a little; the sensor
@@ -171,7 +176,16 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
     Finger& f = *fingers_[static_cast<size_t>(i)];
     FingerSample& out = sample_.fingers[static_cast<size_t>(i)];
     out.angle_rad = angle_for_travel_rad(f.linkage, travel);
-    const Eigen::Vector2d centre = plane_to_finger(f.linkage, out.angle_rad, centre_plane);
+    // A compliant object's surface sits back by the give it had (docs/twin.md
+    // "Compliant object"), carried on like the finger's state in proportion
+    // to this tick's turn; a rigid one's give stays exactly 0.
+    f.give_previous_mm = f.give_mm;
+    if (f.give_mm > 0.0 && f.last_step_rad != 0.0 && f.has_previous) {
+      const double turn = out.angle_rad - f.previous_angle;
+      f.give_mm = std::max(0.0, f.give_mm + f.last_give_step_mm * turn / f.last_step_rad);
+    }
+    const Eigen::Vector2d centre =
+        plane_to_finger(f.linkage, out.angle_rad, centre_plane) + f.give_mm * f.give_dir;
     if (!f.has_previous) f.previous_centre = centre;
     if (!f.has_previous) f.previous_angle = out.angle_rad;
     f.contact.set_circle(f.previous_centre, centre, radius, f.previous_angle, out.angle_rad);
@@ -216,17 +230,22 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
       }
       out.newton_iterations = r.iterations;
     }
+    Eigen::Vector2d final_centre = centre;
+    if (grasp_.object_stiffness_n_per_mm > 0.0 && !clear)
+      final_centre =
+          settle_give(f, centre, radius, out.angle_rad, i, time_s, &out.newton_iterations);
     // The forces of the equilibrium just found, then the stick anchors and
     // friction cones for the next tick (a Tresca step per tick, docs/twin.md).
     const ContactResult contact = f.contact.evaluate(f.data.q);
     f.stick_changed = f.contact.commit(f.data.q).changed;
-    f.previous_centre = centre;
+    f.previous_centre = final_centre;
     f.previous_angle = out.angle_rad;
     f.has_previous = true;
     f.last_in_contact = contact.in_contact && !f.at_rest;
     f.at_rest = !contact.in_contact;
     if (!f.at_rest) f.clearance_bound_mm = -1.0;
     out.in_contact = contact.in_contact;
+    out.object_give_mm = f.give_mm;
     out.true_force_n = contact.force_n;
     out.true_position_s_mm = contact.in_contact ? contact.position_s_mm : 0.0;
     out.rope_change_mm = model::rope_length_mm(f.rope, f.mesh, f.data.q) - f.rest_rope_mm;
@@ -234,6 +253,51 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
     out.reference_force_n = f.reference.read(out.true_force_n);
   }
   return sample_;
+}
+
+Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centre, double radius,
+                                         double angle_rad, int finger, double time_s,
+                                         int* iterations) {
+  // The object is a rigid surface on a spring of stiffness k in series with
+  // the finger: find the give δ with δ = F(δ)/k. Newton on g(δ) = δ − F(δ)/k
+  // with dF/dδ = −s, s the finger's own stiffness there, measured from the
+  // iterates (secant) and carried to the next tick.
+  const double k = grasp_.object_stiffness_n_per_mm;
+  const Eigen::Vector2d nominal = centre - f.give_mm * f.give_dir;
+  Eigen::Vector2d at = centre;
+  double last_give = -1.0, last_force = 0.0;
+  for (int it = 0; it < 40; ++it) {
+    const ContactResult r = f.contact.evaluate(f.data.q);
+    const double force = r.in_contact ? r.force_n : 0.0;
+    if (force > 0.0) f.give_dir = -r.force_on_finger_n / r.force_n;
+    if (last_give >= 0.0 && std::fabs(f.give_mm - last_give) > 1e-6) {
+      const double s = -(force - last_force) / (f.give_mm - last_give);
+      if (s > 1e-6 && std::isfinite(s)) f.give_slope_n_per_mm = s;
+    }
+    const double g = f.give_mm - force / k;
+    // The solver's own force tolerance (10⁻⁵ N, relative above 1 N): the
+    // spring and the contact agree as well as the equilibrium itself holds.
+    if (std::fabs(g) * k <= 1e-5 * std::max(1.0, force)) {
+      f.last_give_step_mm = f.give_mm - f.give_previous_mm;
+      return at;
+    }
+    last_give = f.give_mm;
+    last_force = force;
+    f.give_mm = std::max(0.0, f.give_mm - g / (1.0 + f.give_slope_n_per_mm / k));
+    const Eigen::Vector2d next = nominal + f.give_mm * f.give_dir;
+    f.contact.set_circle(at, next, radius, angle_rad, angle_rad);
+    const NewtonReport rep =
+        solve_static(f.frame, f.data, f.zero_load, 1, solver_options_, {&f.rope_term, &f.contact});
+    *iterations += rep.iterations;
+    if (!rep.converged) {
+      throw std::runtime_error("twin: finger " + std::to_string(finger + 1) + " at t = " +
+                               fmt(time_s) + " s: no equilibrium with the object's give " +
+                               fmt(f.give_mm) + " mm (" + rep.reason + ")");
+    }
+    at = next;
+  }
+  throw std::runtime_error("twin: finger " + std::to_string(finger + 1) + " at t = " + fmt(time_s) +
+                           " s: the compliant object's give did not settle");
 }
 
 TrapezoidMove::TrapezoidMove(double steps_per_mm, double speed, double acceleration)

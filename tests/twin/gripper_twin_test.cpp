@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace ropegrip::twin {
@@ -116,12 +117,13 @@ TEST(GripperTwin, FrictionKeepsTheContactNearItsNodeAndReducesTheRopeSignal) {
   };
   const AtForce dry = run_with(0.0);
   const AtForce rough = run_with(0.5);
-  std::printf("[ friction ] at 10 N, finger 1: mu 0: t %.3f s, s %.2f mm, rope %.4f mm; "
-              "mu 0.5: t %.3f s, s %.2f mm, rope %.4f mm\n",
-              dry.time_s, dry.s_mm, dry.rope_mm, rough.time_s, rough.s_mm, rough.rope_mm);
-  EXPECT_GT(rough.s_mm, dry.s_mm + 2.0);  // nearer node 13 (s = 55.6 mm)
+  std::printf(
+      "[ friction ] at 10 N, finger 1: mu 0: t %.3f s, s %.2f mm, rope %.4f mm; "
+      "mu 0.5: t %.3f s, s %.2f mm, rope %.4f mm\n",
+      dry.time_s, dry.s_mm, dry.rope_mm, rough.time_s, rough.s_mm, rough.rope_mm);
+  EXPECT_GT(rough.s_mm, dry.s_mm + 2.0);          // nearer node 13 (s = 55.6 mm)
   EXPECT_LT(rough.s_mm, rough.first_s_mm - 5.0);  // but it still rolls toward the tip
-  EXPECT_GT(rough.rope_mm, dry.rope_mm);  // both negative: it shortens less
+  EXPECT_GT(rough.rope_mm, dry.rope_mm);          // both negative: it shortens less
   EXPECT_LT(rough.rope_mm / dry.rope_mm, 1.0 / std::sqrt(1.0 + 0.25));
   EXPECT_LT(rough.time_s, dry.time_s);
 }
@@ -147,6 +149,46 @@ TEST(GripperTwin, IsDeterministicForASeed) {
   g.seed = 4;
   const GraspRun other = simulate_grasp(c, g);
   EXPECT_NE(other.truths[0].modulus_mpa, a.truths[0].modulus_mpa);
+}
+
+TEST(GripperTwin, ACompliantObjectGivesWayFOverKInSeriesWithTheFinger) {
+  const model::GripperConfig c = paper();
+  GraspCase g;
+  g.diameter_mm = 90.0;
+  g.contact_node = 13;
+  g.seed = 3;
+  const GraspRun rigid = simulate_grasp(c, g);
+  g.object_stiffness_n_per_mm = 2.0;
+  const GraspRun soft = simulate_grasp(c, g);
+  long in_contact = 0;
+  for (const TwinSample& s : soft.samples) {
+    for (const FingerSample& f : s.fingers) {
+      if (!f.in_contact) continue;
+      ++in_contact;
+      // The spring and the contact agree to the solver's tolerance.
+      ASSERT_NEAR(f.object_give_mm, f.true_force_n / 2.0, 1e-5 * std::max(1.0, f.true_force_n));
+    }
+  }
+  EXPECT_GT(in_contact, 1000);
+  for (const TwinSample& s : rigid.samples)
+    for (const FingerSample& f : s.fingers) ASSERT_EQ(f.object_give_mm, 0.0);
+  // At the same drive position the soft object is pressed less: with a
+  // finger about 1 N/mm stiff at its contact, a 2 N/mm spring in series
+  // keeps about two thirds of the rigid force.
+  const TwinSample* a = nullptr;
+  const TwinSample* b = nullptr;
+  for (const TwinSample& s : rigid.samples)
+    if (s.fingers[0].true_force_n > 7.0 && a == nullptr) a = &s;
+  ASSERT_NE(a, nullptr);
+  for (const TwinSample& s : soft.samples)
+    if (s.microsteps == a->microsteps && b == nullptr) b = &s;
+  ASSERT_NE(b, nullptr);
+  const double ratio = b->fingers[0].true_force_n / a->fingers[0].true_force_n;
+  EXPECT_GT(ratio, 0.5);
+  EXPECT_LT(ratio, 0.8);
+  // The soft grasp needs more travel to reach the final force.
+  EXPECT_GT(soft.samples[static_cast<size_t>(soft.force_reached_tick)].microsteps,
+            rigid.samples[static_cast<size_t>(rigid.force_reached_tick)].microsteps);
 }
 
 TEST(GripperTwin, RefusesCasesItCannotRun) {

@@ -32,9 +32,11 @@ struct GraspCase {
   // (the sensing-table generator sweeps s continuously).
   double contact_s_mm = -1.0;
   std::uint64_t seed = 1;
-  double modulus_error = 0.0;              // twin E = config E · (1 + modulus_error)
-  double object_stiffness_n_per_mm = 0.0;  // 0: rigid (the twin's penalty)
-  double friction_coefficient = -1.0;      // < 0: the config's twin.friction_coefficient
+  double modulus_error = 0.0;  // twin E = config E · (1 + modulus_error)
+  // > 0: the object's surface under each finger sits on a spring of this
+  // stiffness in series with the finger (gives way F/k); 0: rigid.
+  double object_stiffness_n_per_mm = 0.0;
+  double friction_coefficient = -1.0;  // < 0: the config's twin.friction_coefficient
 };
 
 // What one finger's sensors and the hidden truth say after a tick.
@@ -46,6 +48,7 @@ struct FingerSample {
   double true_position_s_mm = 0.0;  // truth: force-weighted contact arc length (0 if none)
   double reference_force_n = 0.0;   // the object's force sensor (measured, noisy)
   bool in_contact = false;
+  double object_give_mm = 0.0;  // truth: compliant object's give under this finger (F/k)
   int newton_iterations = 0;
 };
 
@@ -85,6 +88,10 @@ class GripperTwin {
 
  private:
   struct Finger;
+  // Compliant object: settles the give of the surface under finger f (its
+  // circle at `centre` now) and returns where the circle ends.
+  Eigen::Vector2d settle_give(Finger& f, const Eigen::Vector2d& centre, double radius,
+                              double angle_rad, int finger, double time_s, int* iterations);
   model::FingerModel design_;
   GraspCase grasp_;
   double contact_s_mm_ = 0.0;
