@@ -44,3 +44,4 @@ add_subdirectory(experiment)
 add_subdirectory(calibration)
 add_subdirectory(firmware/ports/sil)  # the virtual gripper: core + twin on a pty
 add_subdirectory(studio/charts)  # Qt 6 Widgets + Charts
+add_subdirectory(studio)  # the studio (upper computer): link, model, recording, app

@@ -58,6 +58,12 @@ double flat_pad(double v) {
   return v != 0.0 ? 0.05 * std::abs(v) : 1.0;
 }
 
+// Zero width, or so narrow for its magnitude that an axis cannot resolve it
+// (ticks would fall within the values' rounding): drawn as flat.
+bool too_narrow(AxisRange r) {
+  return !(r.max - r.min > 1e-9 * std::max(std::abs(r.min), std::abs(r.max)));
+}
+
 // 1, 2 or 5 × 10^k, the smallest such step that gives at most ~6 intervals.
 double nice_step(double span) {
   const double raw = span / 6.0;
@@ -75,20 +81,39 @@ QFont font_pt(int point_size, bool bold = false) {
   return f;
 }
 
+void set_axis_range(QValueAxis* axis, AxisRange range) {
+  axis->setRange(range.min, range.max);
+  // The range stays the data's; the ticks fall on round numbers inside it.
+  const double step = nice_step(range.max - range.min);
+  const double magnitude = std::max(std::abs(range.min), std::abs(range.max));
+  if (!std::isfinite(step) || !(step > 1e-9 * magnitude)) {
+    // A step near the values' resolution would never advance Qt's tick loop.
+    axis->setTickType(QValueAxis::TicksFixed);
+    axis->setTickCount(5);
+    return;
+  }
+  axis->setTickType(QValueAxis::TicksDynamic);
+  axis->setTickAnchor(std::ceil(range.min / step) * step);
+  axis->setTickInterval(step);
+}
+
 QValueAxis* make_axis(const std::string& label, AxisRange range) {
   auto* axis = new QValueAxis;
   axis->setTitleText(QString::fromStdString(label));
   axis->setTitleFont(font_pt(12));
   axis->setLabelsFont(font_pt(11));
-  axis->setRange(range.min, range.max);
-  // The range stays the data's; the ticks fall on round numbers inside it.
-  const double step = nice_step(range.max - range.min);
-  axis->setTickType(QValueAxis::TicksDynamic);
-  axis->setTickAnchor(std::ceil(range.min / step) * step);
-  axis->setTickInterval(step);
+  set_axis_range(axis, range);
   axis->setLabelFormat("%g");
   axis->setGridLineColor(QColor(0xdd, 0xdd, 0xdd));
   return axis;
+}
+
+void set_points(QXYSeries* series, const ChartSeries& spec) {
+  series->setName(QString::fromStdString(spec.name));
+  QList<QPointF> points;
+  points.reserve(static_cast<qsizetype>(spec.x.size()));
+  for (std::size_t k = 0; k < spec.x.size(); ++k) points.append(QPointF(spec.x[k], spec.y[k]));
+  series->replace(points);
 }
 
 QXYSeries* make_series(const ChartSeries& spec, QColor colour) {
@@ -108,11 +133,7 @@ QXYSeries* make_series(const ChartSeries& spec, QColor colour) {
     line->setPen(pen);
     series = line;
   }
-  series->setName(QString::fromStdString(spec.name));
-  QList<QPointF> points;
-  points.reserve(static_cast<qsizetype>(spec.x.size()));
-  for (std::size_t k = 0; k < spec.x.size(); ++k) points.append(QPointF(spec.x[k], spec.y[k]));
-  series->replace(points);
+  set_points(series, spec);
   return series;
 }
 
@@ -150,8 +171,8 @@ AxisRange chart_x_range(const ChartSpec& spec) {
   bool any = false;
   AxisRange r = data_range(spec, false, &any);
   if (!any) return AxisRange{};
-  if (r.max == r.min) {
-    const double pad = flat_pad(r.min);
+  if (too_narrow(r)) {
+    const double pad = flat_pad(0.5 * (r.min + r.max));
     r = {r.min - pad, r.max + pad};
   }
   return r;
@@ -160,8 +181,8 @@ AxisRange chart_x_range(const ChartSpec& spec) {
 AxisRange chart_y_range(const ChartSpec& spec) {
   bool any = false;
   const AxisRange data = data_range(spec, true, &any);
-  const double span = data.max - data.min;
-  const double margin = span > 0.0 ? 0.05 * span : flat_pad(data.min);
+  const double span = too_narrow(data) ? 0.0 : data.max - data.min;
+  const double margin = span > 0.0 ? 0.05 * span : flat_pad(0.5 * (data.min + data.max));
   AxisRange r{spec.y_min.value_or(any ? data.min - margin : 0.0),
               spec.y_max.value_or(any ? data.max + margin : 1.0)};
   if (!(r.max > r.min)) {
@@ -181,6 +202,33 @@ QColor series_colour(int index) {
                                                     0xE69F00, 0x56B4E9, 0x000000, 0xF0E442};
   const auto n = static_cast<int>(kOkabeIto.size());
   return QColor(kOkabeIto[static_cast<std::size_t>(((index % n) + n) % n)]);
+}
+
+void update_chart(QChart* chart, const ChartSpec& spec, bool update_ranges) {
+  validate_chart_spec(spec);
+  const QList<QAbstractSeries*> all = chart->series();
+  if (static_cast<std::size_t>(all.size()) != spec.series.size()) {
+    throw std::invalid_argument("update_chart \"" + spec.title + "\": the chart has " +
+                                std::to_string(all.size()) + " series but the spec " +
+                                std::to_string(spec.series.size()) +
+                                "; expected the spec the chart was built from");
+  }
+  for (std::size_t i = 0; i < spec.series.size(); ++i) {
+    auto* series = qobject_cast<QXYSeries*>(all[static_cast<qsizetype>(i)]);
+    if (!series) {
+      throw std::invalid_argument("update_chart \"" + spec.title + "\": " + series_label(spec, i) +
+                                  " is not an XY series of build_chart");
+    }
+    set_points(series, spec.series[i]);
+  }
+  chart->setTitle(QString::fromStdString(spec.title));
+  if (!update_ranges) return;
+  const QList<QAbstractAxis*> x_axes = chart->axes(Qt::Horizontal);
+  const QList<QAbstractAxis*> y_axes = chart->axes(Qt::Vertical);
+  if (auto* x = x_axes.isEmpty() ? nullptr : qobject_cast<QValueAxis*>(x_axes.front()))
+    set_axis_range(x, chart_x_range(spec));
+  if (auto* y = y_axes.isEmpty() ? nullptr : qobject_cast<QValueAxis*>(y_axes.front()))
+    set_axis_range(y, chart_y_range(spec));
 }
 
 QChart* build_chart(const ChartSpec& spec, QObject* parent) {

@@ -21,6 +21,14 @@ namespace ropegrip::studio::charts {
 // QApplication.
 QChart* build_chart(const ChartSpec& spec, QObject* parent = nullptr);
 
+// Puts `spec`'s points and series names into a chart made by build_chart
+// from a spec with as many series (the studio's live views, at every
+// refresh), and, if `update_ranges`, the axis ranges and ticks of
+// chart_x_range / chart_y_range (off while the user has zoomed). Throws
+// std::invalid_argument as validate_chart_spec does, and naming both counts
+// when the series counts differ.
+void update_chart(QChart* chart, const ChartSpec& spec, bool update_ranges = true);
+
 // The colour of the series at `index`: distinct for the first 8, then
 // repeating (Okabe–Ito, readable for colour-blind readers and in print).
 QColor series_colour(int index);

@@ -37,8 +37,9 @@ struct AxisRange {
 void validate_chart_spec(const ChartSpec& spec);
 
 // x: the data's range. y: the data's range plus 5 % each side, or y_min/y_max
-// where given. A range without data or of zero width is widened so that the
-// axis can still be drawn.
+// where given. A range without data, of zero width, or narrower than 1e-9 of
+// its magnitude (flat data with rounding noise) is widened so that the axis
+// can still be drawn.
 AxisRange chart_x_range(const ChartSpec& spec);
 AxisRange chart_y_range(const ChartSpec& spec);
 

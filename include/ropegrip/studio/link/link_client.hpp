@@ -1,0 +1,167 @@
+// The studio's command side of the link: the version handshake, commands
+// with their sequence numbers tracked to an ack or nack (or a timeout), the
+// sensing-table upload (table_chunk × N + table_commit, each waiting for its
+// ack), a heartbeat so the firmware's link supervision stays quiet, and the
+// emergency stop. Everything is asynchronous (signals and QTimers): it never
+// waits on the device, so the UI thread never blocks. Qt Core only.
+#pragma once
+
+#include <QtCore/QByteArray>
+#include <QtCore/QElapsedTimer>
+#include <QtCore/QHash>
+#include <QtCore/QIODevice>
+#include <QtCore/QObject>
+#include <QtCore/QPointer>
+#include <QtCore/QString>
+#include <QtCore/QTimer>
+#include <cstdint>
+#include <optional>
+
+#include "ropegrip/protocol/messages.hpp"
+#include "ropegrip/studio/link/link_reader.hpp"
+
+namespace ropegrip::studio::link {
+
+enum class LinkState {
+  kDisconnected,  // no device
+  kHandshaking,   // hello sent, waiting for the device's hello
+  kConnected,     // the device answered with our protocol version
+  kRefused,       // the device speaks another protocol version, or never answered
+  kLost,          // the device vanished, closed or stopped taking bytes
+};
+QString describe_link_state(LinkState state);
+
+enum class CommandKind {
+  kStartGrasp,
+  kStop,
+  kOpen,
+  kClearFault,
+  kGetParam,
+  kSetParam,
+  kTableChunk,
+  kTableCommit,
+};
+QString describe_command(CommandKind kind);
+
+struct LinkOptions {
+  int handshake_timeout_ms = 1000;  // per hello sent
+  int handshake_attempts = 3;       // hellos sent before giving up
+  int command_timeout_ms = 500;     // ack or nack due
+  int table_timeout_ms = 2000;      // per table_chunk / table_commit (flash writes are slow)
+  int heartbeat_ms = 250;           // while connected; 0: none. The firmware faults
+                                    // after heartbeat_timeout_ms (1 s) without a frame.
+  int emergency_retries = 3;        // stops resent while unconfirmed
+};
+
+class LinkClient : public QObject {
+  Q_OBJECT
+
+ public:
+  explicit LinkClient(LinkOptions options = {}, QObject* parent = nullptr);
+
+  LinkReader& reader() { return reader_; }
+  const LinkOptions& options() const { return options_; }
+
+  // Starts the handshake on an open device (not owned; it must outlive the
+  // link or be closed first): attaches the reader and sends hello.
+  void open_link(QIODevice* device);
+  // Detaches from the device (does not close it); pending commands and an
+  // upload fail with `reason`. State: disconnected.
+  void close_link(const QString& reason = QStringLiteral("disconnected"));
+  // The device is gone (a serial port error, the SIL exited): like
+  // close_link, but the state is kLost and the message is `reason`.
+  void device_lost(const QString& reason);
+
+  LinkState state() const { return state_; }
+  QString state_message() const { return state_message_; }
+  // The device's hello (valid once connected).
+  const protocol::Hello& peer() const { return peer_; }
+  QString peer_firmware() const;
+
+  // Commands: the sequence number sent, or nullopt with last_error() set
+  // (not connected, a value the protocol refuses, the device not writable).
+  std::optional<quint16> start_grasp_to_steps(std::int32_t target_microsteps, float speed_mm_per_s);
+  std::optional<quint16> start_grasp_to_force(float force_limit_n, float speed_mm_per_s);
+  std::optional<quint16> stop();
+  std::optional<quint16> open_gripper();
+  std::optional<quint16> clear_fault();
+  std::optional<quint16> get_param(quint16 param_id);
+  std::optional<quint16> set_param(quint16 param_id, float value);
+  QString last_error() const { return last_error_; }
+  int pending_commands() const { return static_cast<int>(pending_.size()); }
+
+  // Checks the blob (sensing::parse_tables: magic, version, length, CRC,
+  // values) and starts the upload; false with *error set if the blob is bad,
+  // the device cannot take tables, or another upload runs.
+  bool upload_tables(const QByteArray& blob, QString* error);
+  bool uploading() const { return upload_.active; }
+  void cancel_upload(const QString& reason);
+
+  // Stop now, ahead of everything: cancels an upload, sends stop and resends
+  // it until acked (emergency_retries). Reports through emergencyStopFinished.
+  void emergency_stop();
+
+ signals:
+  void stateChanged(ropegrip::studio::link::LinkState state, const QString& message);
+  void connected(const ropegrip::protocol::Hello& peer);
+  void commandFinished(quint16 sequence, ropegrip::studio::link::CommandKind kind, bool ok,
+                       const QString& message);
+  void tableUploadProgress(qint64 sent_bytes, qint64 total_bytes);
+  void tableUploadFinished(bool ok, const QString& message);
+  void emergencyStopFinished(bool confirmed, const QString& message);
+  // One line for the operator's log (handshake, nacks, timeouts, ...).
+  void logMessage(const QString& line);
+
+ private:
+  struct Pending {
+    CommandKind kind;
+    qint64 deadline_ms;
+    QString what;  // "stop (seq 12)"
+  };
+  struct Upload {
+    bool active = false;
+    QByteArray blob;
+    qint64 offset = 0;        // bytes acked so far
+    qint64 chunk_bytes = 0;   // of the chunk in flight
+    bool committing = false;  // the commit is in flight
+    quint16 sequence = 0;     // of the frame in flight
+  };
+
+  template <class Message>
+  std::optional<quint16> send(const Message& message);
+  template <class Message>
+  std::optional<quint16> command(const Message& message, CommandKind kind, int timeout_ms);
+  void set_state(LinkState state, const QString& message);
+  void send_hello();
+  void on_hello(const protocol::Hello& hello);
+  void on_version_mismatch(int peer_version);
+  void on_ack(quint16 sequence);
+  void on_nack(quint16 sequence, protocol::NackReason reason);
+  void on_tick();
+  void fail_all(const QString& reason);
+  void send_next_table_frame();
+  void finish_upload(bool ok, const QString& message);
+  void finish_command(quint16 sequence, bool ok, const QString& message);
+  void on_device_frame(quint16 sequence);
+
+  LinkOptions options_;
+  LinkReader reader_;
+  QPointer<QIODevice> device_;
+  LinkState state_ = LinkState::kDisconnected;
+  QString state_message_ = QStringLiteral("not connected");
+  protocol::Hello peer_;
+  quint16 tx_sequence_ = 0;
+  std::optional<quint16> last_device_sequence_;
+  QString last_error_;
+  QHash<quint16, Pending> pending_;
+  Upload upload_;
+  int hellos_sent_ = 0;
+  qint64 handshake_deadline_ms_ = 0;
+  qint64 next_heartbeat_ms_ = 0;
+  std::optional<quint16> emergency_sequence_;
+  int emergency_sent_ = 0;
+  QElapsedTimer clock_;
+  QTimer tick_;
+};
+
+}  // namespace ropegrip::studio::link

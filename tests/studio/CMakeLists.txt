@@ -1,0 +1,8 @@
+include(${CMAKE_CURRENT_SOURCE_DIR}/studio_tests.cmake)
+add_subdirectory(charts)
+add_subdirectory(link)
+add_subdirectory(model)
+add_subdirectory(record)
+add_subdirectory(plots)
+add_subdirectory(app)
+add_subdirectory(live)
