@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Every test: install, build release and sanitizer trees, run ctest in both,
-# cross-compile the MCU-portable libraries for the STM32F103, and fuzz the
-# protocol decoder briefly.
+# cross-compile the MCU-portable libraries and the firmware images, run the
+# QEMU image against the twin, and fuzz the protocol decoder briefly.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup-debian.sh
@@ -19,6 +19,13 @@ echo "== firmware-arm-cortex-m3"
 cmake --preset firmware-arm-cortex-m3 >/dev/null
 cmake --build --preset firmware-arm-cortex-m3
 cmake --build --preset firmware-arm-cortex-m3 --target ropegrip-stm32f103-memory-report
+# The QEMU image (built above) under qemu-system-arm, the twin on the host in
+# lock-step, against the SIL (docs/qemu.md): a force-limit grasp, a stuck
+# sensor, a lost link. Fails on a mismatch, a fault not seen on the wire or
+# a timeout; prints instructions per sensing update, sizes and run times.
+echo "== qemu"
+timeout 600 ./build/host-release/src/firmware/ports/qemu/host/ropegrip-qemu-run \
+  --elf build/firmware-arm-cortex-m3/src/firmware/ports/qemu/ropegrip-qemu.elf
 # The protocol decoder under libFuzzer for a short run (issue 5): any crash,
 # sanitizer report or bad frame it accepts fails the run.
 echo "== fuzz"

@@ -12,6 +12,8 @@ packages=(
   # qt6-base-dev only recommends; the GL headers (libgl-dev) it depends on.
   qt6-base-dev qt6-charts-dev qt6-serialport-dev libqt6opengl6-dev
   gcc-arm-none-eabi libnewlib-arm-none-eabi libstdc++-arm-none-eabi-newlib
+  # The emulated run of the firmware image (stm32vldiscovery, docs/qemu.md).
+  qemu-system-arm
   # libFuzzer (clang's -fsanitize=fuzzer runtime) for the protocol decoder.
   clang libclang-rt-14-dev
 )

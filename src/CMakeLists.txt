@@ -33,6 +33,7 @@ if(ROPEGRIP_MCU_ONLY)
     DEPENDS ${mcu_libs}
     COMMENT "Code/data size of the MCU-portable libraries (${mcu_libs})"
     VERBATIM)
+  add_subdirectory(firmware/ports/qemu)  # ropegrip-qemu.elf, the emulated run's image (docs/qemu.md)
   return()
 endif()
 
@@ -43,5 +44,6 @@ add_subdirectory(twin)
 add_subdirectory(experiment)
 add_subdirectory(calibration)
 add_subdirectory(firmware/ports/sil)  # the virtual gripper: core + twin on a pty
+add_subdirectory(firmware/ports/qemu)  # ropegrip-qemu-run: the QEMU harness (docs/qemu.md)
 add_subdirectory(studio/charts)  # Qt 6 Widgets + Charts
 add_subdirectory(studio)  # the studio (upper computer): link, model, recording, app

@@ -29,6 +29,16 @@ CoreLink::CoreLink(GripperCore& core, SerialPort& port, std::uint16_t telemetry_
     upload_ = {};
 }
 
+void CoreLink::send_hello() {
+  p::Hello out;
+  for (std::size_t i = 0; i + 1 < sizeof kFirmwareVersion; ++i)
+    out.firmware_version[i] = kFirmwareVersion[i];
+  out.capabilities = p::kCapabilityModelMethod;
+  if (upload_.store != nullptr) out.capabilities |= p::kCapabilityTableUpload;
+  if (hil_ != nullptr) out.capabilities |= p::kCapabilityHil;
+  send(out);
+}
+
 void CoreLink::send_ack(std::uint16_t sequence) {
   p::Ack ack;
   ack.acked_sequence = sequence;
@@ -75,13 +85,7 @@ void CoreLink::handle(const p::Frame& frame) {
         return;
       }
       decoder_.restart_sequence();
-      p::Hello out;
-      for (std::size_t i = 0; i + 1 < sizeof kFirmwareVersion; ++i)
-        out.firmware_version[i] = kFirmwareVersion[i];
-      out.capabilities = p::kCapabilityModelMethod;
-      if (upload_.store != nullptr) out.capabilities |= p::kCapabilityTableUpload;
-      if (hil_ != nullptr) out.capabilities |= p::kCapabilityHil;
-      send(out);
+      send_hello();
       return;
     }
     case p::MessageType::kStartGrasp: {

@@ -253,7 +253,9 @@ void GripperCore::tick() {
   }
 
   // Sensing on the position the drive reached during the last tick.
+  if (probe_ != nullptr) probe_->before_sensing();
   sensing_.update(*tables_, here, codes_, now);
+  if (probe_ != nullptr) probe_->after_sensing();
   if (!sensing_.drive().has_moved()) ++still_ticks_;
 
   std::int32_t goal = here;

@@ -53,6 +53,9 @@ class CoreLink {
   const protocol::DecoderCounters& counters() const { return decoder_.counters(); }
   std::uint32_t tx_failures() const { return tx_failures_; }
   std::uint16_t telemetry_every() const { return telemetry_every_; }
+  // Sends this device's hello unprompted: a port's ready banner once its
+  // line is up (the same frame that answers the host's hello).
+  void send_hello();
   // Sends one frame now (the port's own messages, e.g. hil_step_position).
   template <class Message>
   void send(const Message& message);

@@ -106,6 +106,18 @@ constexpr std::int32_t homing_search_microsteps(const CoreParams& p) {
 
 enum class CommandResult : std::uint8_t { kOk = 0, kBadValue = 1, kWrongState = 2 };
 
+// Optional: brackets every sensing update (GripperSensing::update) so that a
+// port can time it (the QEMU port counts its instructions with SysTick).
+// Not owned; no calls while none is set.
+class SensingProbe {
+ public:
+  virtual void before_sensing() = 0;
+  virtual void after_sensing() = 0;
+
+ protected:
+  ~SensingProbe() = default;
+};
+
 class GripperCore {
  public:
   // Neither touches the HAL until boot(); `tables` must outlive the core.
@@ -160,6 +172,8 @@ class GripperCore {
   float contact_force_n() const;
   std::uint32_t ticks() const { return ticks_; }
   const sensing::SensingTables* tables() const { return tables_; }
+  // nullptr: none (the default).
+  void set_sensing_probe(SensingProbe* probe) { probe_ = probe; }
 
  private:
   void enter_fault(FaultCode code, std::uint8_t finger, std::uint32_t now);
@@ -202,6 +216,7 @@ class GripperCore {
   std::uint16_t codes_[kFingerCount] = {};
   std::uint16_t last_code_[kFingerCount] = {};
   std::uint16_t same_ticks_[kFingerCount] = {};
+  SensingProbe* probe_ = nullptr;
 
   // Force control.
   static constexpr int kSlopeWindow = 32;
