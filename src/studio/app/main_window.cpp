@@ -3,6 +3,7 @@
 #include <QtCore/QDateTime>
 #include <QtCore/QFile>
 #include <QtCore/QFileInfo>
+#include <QtCore/QThread>
 #include <QtGui/QKeySequence>
 #include <QtGui/QShortcut>
 #include <QtSerialPort/QSerialPortInfo>
@@ -31,6 +32,7 @@
 #include <cmath>
 
 #include "ropegrip/studio/app/live_chart_view.hpp"
+#include "ropegrip/studio/app/table_source.hpp"
 #include "ropegrip/studio/app/threaded_serial_port.hpp"
 
 namespace ropegrip::studio::app {
@@ -55,7 +57,9 @@ const std::vector<ShortcutInfo>& shortcut_table() {
       {"Ctrl+T", "stop (decelerate and hold)"},
       {"Ctrl+Shift+O", "open the gripper"},
       {"Ctrl+Shift+F", "clear a fault"},
-      {"Ctrl+U", "upload sensing tables (a blob from `ropegrip tables --blob F`)"},
+      {"Ctrl+U",
+       "upload sensing tables: built from a gripper config (.toml), or a blob from `ropegrip "
+       "tables --blob F`"},
       {"Ctrl+K", "connect / disconnect"},
       {"Ctrl+R", "start / stop recording to CSV"},
       {"Ctrl+O", "open a recorded CSV and replay it"},
@@ -136,6 +140,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
 }
 
 MainWindow::~MainWindow() {
+  if (table_builder_ != nullptr) table_builder_->wait();  // its result is queued to this window
   if (recorder_.is_open()) {
     try {
       recorder_.close();
@@ -611,7 +616,7 @@ void MainWindow::update_controls() {
   for (QPushButton* b : {start_button_, stop_button_, open_button_, clear_button_})
     b->setEnabled(connected && !client_.uploading());
   stop_button_->setEnabled(connected);
-  upload_button_->setEnabled(connected && !client_.uploading());
+  upload_button_->setEnabled(connected && !client_.uploading() && table_builder_ == nullptr);
   port_combo_->setEnabled(!busy);
 }
 
@@ -651,21 +656,43 @@ void MainWindow::on_emergency_result(bool confirmed, const QString& message) {
 }
 
 void MainWindow::upload_tables() {
+  if (table_builder_ != nullptr) return;  // still building the last one
   const QString path = QFileDialog::getOpenFileName(
-      this, QStringLiteral("Sensing-table blob (ropegrip tables --blob F)"), {},
-      QStringLiteral("Table blobs (*.bin *.blob);;All files (*)"));
+      this, QStringLiteral("Sensing tables: a gripper config or a blob (ropegrip tables --blob F)"),
+      {}, QStringLiteral("Gripper configs and table blobs (*.toml *.bin *.blob);;All files (*)"));
   if (path.isEmpty()) return;
-  QFile file(path);
-  if (!file.open(QIODevice::ReadOnly)) {
-    error(QStringLiteral("Table upload"),
-          QStringLiteral("cannot read %1: %2").arg(path, file.errorString()));
-    return;
-  }
-  QString why;
-  if (!client_.upload_tables(file.readAll(), &why)) {
-    error(QStringLiteral("Table upload"), QStringLiteral("%1: %2").arg(path, why));
+  upload_tables_from(path);
+}
+
+void MainWindow::upload_tables_from(const QString& path) {
+  if (table_builder_ != nullptr) return;
+  statusBar()->showMessage(QStringLiteral("preparing the sensing tables of %1…").arg(path));
+  // A config's tables take a second or two to build: off the UI thread.
+  table_builder_ = QThread::create([this, path] {
+    TableSource source = load_table_source(path);
+    QMetaObject::invokeMethod(
+        this, [this, source] { finish_table_upload(source); }, Qt::QueuedConnection);
+  });
+  connect(table_builder_, &QThread::finished, table_builder_, &QObject::deleteLater);
+  table_builder_->start();
+  update_controls();
+}
+
+void MainWindow::finish_table_upload(const TableSource& source) {
+  if (table_builder_ != nullptr) table_builder_->wait();
+  table_builder_ = nullptr;
+  if (!source.ok) {
+    error(QStringLiteral("Table upload"), source.error);
+  } else {
+    QString why;
+    if (!client_.upload_tables(source.blob, &why)) {
+      error(QStringLiteral("Table upload"), QStringLiteral("%1: %2").arg(source.summary, why));
+    } else {
+      append_log(QStringLiteral("uploading %1").arg(source.summary));
+    }
   }
   update_controls();
+  emit tableSourceDone(source.ok, source.ok ? source.summary : source.error);
 }
 
 void MainWindow::on_telemetry(const p::Telemetry& t, quint16 sequence) {

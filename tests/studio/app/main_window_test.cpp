@@ -9,6 +9,7 @@
 
 #include <QtCore/QDir>
 #include <QtGui/QImage>
+#include <QtTest/QSignalSpy>
 #include <QtTest/QTest>
 #include <QtWidgets/QApplication>
 #include <cstdio>
@@ -16,6 +17,8 @@
 #include <set>
 
 #include "../support/fake_device.hpp"
+#include "ropegrip/model/gripper_config.hpp"
+#include "ropegrip/sensing/offline/table_generator.hpp"
 #include "ropegrip/studio/charts/chart_builder.hpp"
 
 namespace ropegrip::studio::app {
@@ -172,6 +175,63 @@ TEST(MainWindow, ShowsALiveLinkAndStopsOnEscapeAndSpace) {
   // Ctrl+G starts a grasp with the panel's values (force limit, 10 N).
   QTest::keyClick(&w, Qt::Key_G, Qt::ControlModifier);
   ASSERT_EQ(gripper.count(p::MessageType::kStartGrasp), 1);
+  w.client().close_link();
+}
+
+TEST(MainWindow, UploadsTheTablesBuiltFromAGripperConfigAndRefusesAFileThatIsNoBlob) {
+  app();
+  MainWindow w;
+  w.set_quiet_errors(true);
+  testing::FakeDevice device;
+  testing::FakeGripper gripper(device);
+  gripper.answer = [&](const p::Frame& f) {
+    if (f.header.type == p::MessageType::kHello) {
+      gripper.send(testing::device_hello());
+    } else if (f.header.type != p::MessageType::kAck) {
+      gripper.ack(f.header.sequence);
+    }
+  };
+  w.client().open_link(&device);
+  ASSERT_EQ(w.client().state(), link::LinkState::kConnected);
+
+  // A gripper config: its tables are built (off the UI thread) and sent.
+  const std::string config = temp_file("gripper", ".toml");
+  std::ofstream(config) << ropegrip::model::preset_text("paper");
+  QSignalSpy done(&w, &MainWindow::tableSourceDone);
+  QSignalSpy uploaded(&w.client(), &link::LinkClient::tableUploadFinished);
+  w.upload_tables_from(QString::fromStdString(config));
+  ASSERT_TRUE(done.wait(120000));
+  EXPECT_TRUE(done.at(0).at(0).toBool()) << done.at(0).at(1).toString().toStdString();
+  ASSERT_TRUE(uploaded.count() > 0 || uploaded.wait(30000));
+  EXPECT_TRUE(uploaded.at(0).at(0).toBool()) << uploaded.at(0).at(1).toString().toStdString();
+  // Exactly the generator's blob, in order, then one commit.
+  const std::vector<std::uint8_t> expected =
+      sensing::tables_blob(sensing::build_sensing_tables(ropegrip::model::load_preset("paper")));
+  QByteArray sent;
+  for (const auto& r : gripper.received) {
+    if (r.header.type != p::MessageType::kTableChunk) continue;
+    p::TableChunk chunk;
+    ASSERT_EQ(p::decode_body(reinterpret_cast<const std::uint8_t*>(r.body.constData()),
+                             static_cast<std::size_t>(r.body.size()), &chunk),
+              p::Status::kOk);
+    ASSERT_EQ(chunk.offset, static_cast<std::uint32_t>(sent.size()));
+    sent.append(reinterpret_cast<const char*>(chunk.data.data()), chunk.data_bytes);
+  }
+  EXPECT_EQ(sent, QByteArray(reinterpret_cast<const char*>(expected.data()),
+                             static_cast<qsizetype>(expected.size())));
+  EXPECT_EQ(gripper.count(p::MessageType::kTableCommit), 1);
+
+  // A file that is no blob is refused before anything goes out.
+  const std::string junk = temp_file("junk", ".bin");
+  std::ofstream(junk) << "not a table";
+  const int chunks = gripper.count(p::MessageType::kTableChunk);
+  w.upload_tables_from(QString::fromStdString(junk));
+  ASSERT_TRUE(done.wait(30000));
+  EXPECT_FALSE(done.at(1).at(0).toBool());
+  EXPECT_TRUE(
+      done.at(1).at(1).toString().contains(QStringLiteral("is not a valid sensing-table blob")))
+      << done.at(1).at(1).toString().toStdString();
+  EXPECT_EQ(gripper.count(p::MessageType::kTableChunk), chunks);
   w.client().close_link();
 }
 

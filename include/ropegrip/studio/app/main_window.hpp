@@ -14,6 +14,7 @@
 #include <array>
 #include <memory>
 
+#include "ropegrip/studio/app/table_source.hpp"
 #include "ropegrip/studio/app/virtual_gripper.hpp"
 #include "ropegrip/studio/link/link_client.hpp"
 #include "ropegrip/studio/model/session_model.hpp"
@@ -29,6 +30,7 @@ class QPlainTextEdit;
 class QPushButton;
 class QRadioButton;
 class QSpinBox;
+class QThread;
 
 namespace ropegrip::studio::app {
 
@@ -64,6 +66,11 @@ class MainWindow : public QMainWindow {
   bool replay_file(const QString& path, QString* error = nullptr);
   bool export_png(const QString& path, QString* error = nullptr);
 
+  // Sensing tables for the connected gripper: built from a gripper config
+  // (.toml) on a worker thread, or a blob file; checked, then uploaded.
+  // tableSourceDone() tells how it went.
+  void upload_tables_from(const QString& path);
+
   void start_grasp();
   void emergency_stop();
   void set_paused(bool paused);
@@ -85,6 +92,8 @@ class MainWindow : public QMainWindow {
 
  signals:
   void linkStateChanged(ropegrip::studio::link::LinkState state, const QString& message);
+  // After an upload_tables_from(): prepared and handed to the link (or why not).
+  void tableSourceDone(bool ok, const QString& message);
 
  private:
   void build_ui();
@@ -99,6 +108,7 @@ class MainWindow : public QMainWindow {
   void on_event(const protocol::Event& e, quint16 sequence);
   void on_emergency_result(bool confirmed, const QString& message);
   void upload_tables();
+  void finish_table_upload(const TableSource& source);
   void choose_recording();
   void choose_replay();
   void choose_export();
@@ -152,6 +162,7 @@ class MainWindow : public QMainWindow {
   QPushButton* open_button_ = nullptr;
   QPushButton* clear_button_ = nullptr;
   QPushButton* upload_button_ = nullptr;
+  QThread* table_builder_ = nullptr;  // building a config's tables, or null
   QPushButton* estop_button_ = nullptr;
   QPushButton* record_button_ = nullptr;
   QPushButton* pause_button_ = nullptr;
