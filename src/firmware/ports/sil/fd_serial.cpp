@@ -57,7 +57,7 @@ bool FdSerialPort::read_byte(std::uint8_t* out) {
 
 void FdSerialPort::write(const std::uint8_t* data, std::size_t size) {
   if (tx_.size() + size > capacity_) {
-    if (wait_) flush();
+    if (wait_ && (abort_ == nullptr || *abort_ == 0)) flush();
     if (tx_.size() + size > capacity_) {
       ++dropped_frames_;  // whole frames only: the stream stays decodable
       return;
@@ -77,7 +77,7 @@ bool FdSerialPort::flush() {
     }
     if (n < 0 && errno == EINTR) continue;
     if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
-      if (!wait_) break;
+      if (!wait_ || (abort_ != nullptr && *abort_ != 0)) break;
       pollfd p{out_fd_, POLLOUT, 0};
       (void)::poll(&p, 1, 100);
       continue;

@@ -120,6 +120,7 @@ int run(const Options& o) {
     in_fd = out_fd = pty.master_fd;
   }
   fw::sil::FdSerialPort port(in_fd, out_fd, o.fast);
+  port.set_abort_flag(&g_stop);  // SIGTERM ends a wait for a reader that went away
   fw::core::GripperCore core(hal, params);
   fw::core::CoreLink link(core, port, static_cast<std::uint16_t>(o.telemetry_every),
                           fw::core::TableUpload{&store, &staging, &active});

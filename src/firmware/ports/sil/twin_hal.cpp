@@ -16,11 +16,22 @@ TwinHal::TwinHal(const model::GripperConfig& config, const twin::GraspCase& gras
       start_closed_(start_closed_microsteps),
       max_plant_microsteps_(static_cast<long>(
           std::floor(config.linkage.max_travel_mm * model::microsteps_per_mm(config.drive)))) {
-  if (start_closed_microsteps < 0 || start_closed_microsteps > max_plant_microsteps_) {
+  // It boots in free space: short of where the fingers first touch the
+  // object (the twin settles each tick from the last, not from a jump into it).
+  const double steps_per_mm = model::microsteps_per_mm(config.drive);
+  const long first_touch =
+      static_cast<long>(std::floor(twin_.placement().contact_travel_mm * steps_per_mm));
+  const long limit = std::min(max_plant_microsteps_, first_touch - 1);
+  if (start_closed_microsteps < 0 || start_closed_microsteps > limit) {
     throw std::invalid_argument(
-        "--start-closed-microsteps " + std::to_string(start_closed_microsteps) + ": expected 0 … " +
-        std::to_string(max_plant_microsteps_) + " (linkage.max_travel_mm of the config)");
+        "--start-closed-microsteps " + std::to_string(start_closed_microsteps) +
+        ": expected 0 … " + std::to_string(limit) + " (the fingers first touch this object " +
+        std::to_string(first_touch) + " microsteps from the open limit)");
   }
+  // Get there in 1 mm moves, as the default 400-microstep start does in
+  // one: a quasi-static solve cannot jump the fingers across their travel.
+  const long stride = static_cast<long>(std::floor(steps_per_mm));
+  for (long p = stride; p < start_closed_; p += stride) twin_.step(0.0, p);
 }
 
 void TwinHal::command_position(std::int32_t microsteps) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -48,13 +49,30 @@ class SilProcess {
     if (fd_ >= 0) close(fd_);
     if (stdout_fd_ >= 0) close(stdout_fd_);
     if (pid_ > 0) {
+      // SIGTERM, and SIGKILL if it has not ended 10 s later: a test must
+      // never hang on its child (and report it if it had to).
       kill(pid_, SIGTERM);
       int status = 0;
+      for (int k = 0; k < 1000; ++k) {
+        if (waitpid(pid_, &status, WNOHANG) == pid_) return;
+        usleep(10000);
+      }
+      ADD_FAILURE() << "ropegrip-sil did not end on SIGTERM within 10 s; killed";
+      kill(pid_, SIGKILL);
       waitpid(pid_, &status, 0);
     }
   }
   SilProcess(const SilProcess&) = delete;
   SilProcess& operator=(const SilProcess&) = delete;
+
+  // The child has not exited (yet).
+  bool running() {
+    int status = 0;
+    if (pid_ <= 0) return false;
+    if (waitpid(pid_, &status, WNOHANG) == 0) return true;
+    pid_ = -1;  // reaped
+    return false;
+  }
 
   // Reads "pty: PATH" from the child's stdout and opens PATH (raw, 8N1).
   std::string connect(int timeout_ms = 20000) {

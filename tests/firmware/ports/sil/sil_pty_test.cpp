@@ -5,9 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <thread>
 #include <vector>
 
 #include "ropegrip/experiment/experiment.hpp"
@@ -187,8 +189,8 @@ TEST(SilPty, AForceLimitedGraspMatchesTheTwinAndTheOfflineEstimator) {
   for (int i = 0; i < p::kFingerCount; ++i) {
     mean_true += last.truth.fingers[i].true_force_n / p::kFingerCount;
     mean_estimate += last.telemetry.fingers[i].force_n / p::kFingerCount;
-    simulate_held += run.samples.back().fingers[static_cast<std::size_t>(i)].true_force_n /
-                     p::kFingerCount;
+    simulate_held +=
+        run.samples.back().fingers[static_cast<std::size_t>(i)].true_force_n / p::kFingerCount;
   }
   std::printf(
       "held at %d microsteps: mean true force %.3f N, firmware estimate %.3f N; simulate held at "
@@ -254,6 +256,20 @@ TEST(SilPty, ATableUploadIsAppliedOnlyWhenValid) {
   start.target_microsteps = 800;
   EXPECT_TRUE(answered_ok(sil, sil.send(start)));
   EXPECT_EQ(wait_for_state(sil, p::GripperState::kHolding), p::GripperState::kHolding);
+}
+
+TEST(SilPty, EndsOnSigtermEvenWhileItWaitsForAReaderThatWentAway) {
+  // Fast mode waits for the reader; a long homing fills the pty at once.
+  // The destructor's SIGTERM must still end it (it fails the test after 10 s).
+  const auto start = std::chrono::steady_clock::now();
+  {
+    SilProcess sil(
+        {"--pty", "--fast", "--telemetry-every", "1", "--start-closed-microsteps", "3000"});
+    sil.connect();
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // nobody reads
+    EXPECT_TRUE(sil.running());  // homing 3000 microsteps: still at it, blocked on the pty
+  }
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(8));
 }
 
 TEST(SilPty, ALostLinkIsTheSafeStateSeenOnTheWire) {

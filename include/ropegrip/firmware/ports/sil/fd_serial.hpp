@@ -2,6 +2,7 @@
 // (what the studio opens like a USB serial port) or stdin/stdout.
 #pragma once
 
+#include <csignal>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -21,9 +22,13 @@ class FdSerialPort : public core::SerialPort {
   virtual ~FdSerialPort() = default;
   bool read_byte(std::uint8_t* out) override;
   void write(const std::uint8_t* data, std::size_t size) override;
-  // Writes what the descriptor takes now (all of it, with wait_for_reader).
+  // Writes what the descriptor takes now (all of it, with wait_for_reader,
+  // unless the abort flag is raised meanwhile: then the rest is dropped).
   // False once the descriptor failed (the reader went away for good).
   bool flush();
+  // A flag (set by a signal handler) that ends a wait for the reader: a
+  // reader that went away must not keep the SIL from exiting.
+  void set_abort_flag(const volatile std::sig_atomic_t* flag) { abort_ = flag; }
   // Waits up to timeout_ms for input; true if some is waiting.
   bool wait_for_input(int timeout_ms);
   bool input_closed() const { return input_closed_; }
@@ -40,6 +45,7 @@ class FdSerialPort : public core::SerialPort {
   std::vector<std::uint8_t> rx_;
   std::size_t rx_at_ = 0;
   std::vector<std::uint8_t> tx_;
+  const volatile std::sig_atomic_t* abort_ = nullptr;
   bool input_closed_ = false;
   bool output_failed_ = false;
   std::uint64_t dropped_frames_ = 0;
