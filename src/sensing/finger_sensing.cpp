@@ -33,24 +33,72 @@ float code_difference(std::uint16_t code, std::uint16_t reference, std::uint16_t
   return static_cast<float>(d);
 }
 
+// The level search and the quadratic's weights at signal level m depend on
+// the shared level_counts only: done once per update, for every column.
+struct LevelPoint {
+  float m = 0.0f;
+  int below = 0;       // levels k with level_counts[k] <= m
+  float ratio0 = 0.0f;  // m / level_counts[0] (0 unless m > 0), below the first level
+  int a[2] = {-1, -1};  // the weights of the quadratic through levels a … a+2
+  float w[2][3] = {};
+
+  LevelPoint(const SensingTables& t, float signal) : m(signal) {
+    // level_counts are increasing (check_tables): bisection.
+    int lo = 0, hi = t.level_count;
+    while (lo < hi) {
+      const int mid = (lo + hi) / 2;
+      if (t.level_counts[mid] <= m) {
+        lo = mid + 1;
+      } else {
+        hi = mid;
+      }
+    }
+    below = lo;
+    if (below == 0) ratio0 = m > 0.0f ? m / t.level_counts[0] : 0.0f;
+  }
+
+  const float* weights(const SensingTables& t, int first) {
+    for (int i = 0; i < 2; ++i)
+      if (a[i] == first) return w[i];
+    const int slot = a[0] < 0 ? 0 : 1;
+    a[slot] = first;
+    const float x0 = t.level_counts[first], x1 = t.level_counts[first + 1],
+                x2 = t.level_counts[first + 2];
+    w[slot][0] = (m - x1) * (m - x2) / ((x0 - x1) * (x0 - x2));
+    w[slot][1] = (m - x0) * (m - x2) / ((x1 - x0) * (x1 - x2));
+    w[slot][2] = (m - x0) * (m - x1) / ((x2 - x0) * (x2 - x1));
+    return w[slot];
+  }
+};
+
+// The first level of the quadratic of a column with `levels` levels, m
+// between its levels k−1 and k (0 < k < levels, levels >= 3).
+int quadratic_first(int k, int levels) {
+  int a = k - 1;
+  if (a + 2 >= levels) a = levels - 3;
+  if (a < 0) a = 0;
+  return a;
+}
+
 // Force and current contact position of column j at signal level m (counts,
 // positive when pressed); *beyond set if m is past the column's last level.
-void column_response(const SensingTables& t, int j, float m, float* force_n, float* position_mm,
-                     bool* beyond) {
+// position_mm may be null (not wanted).
+void column_response(const SensingTables& t, LevelPoint& lp, int j, float* force_n,
+                     float* position_mm, bool* beyond) {
+  const float m = lp.m;
   const int levels = t.column_levels[j];
   if (levels == 0) {
     *force_n = 0.0f;
-    *position_mm = t.column_s_mm[j];
+    if (position_mm) *position_mm = t.column_s_mm[j];
     *beyond = true;
     return;
   }
-  int k = 0;
-  while (k < levels && t.level_counts[k] <= m) ++k;
+  const int k = lp.below < levels ? lp.below : levels;
   const std::int16_t* f = t.force[j];
   const std::int16_t* p = t.position[j];
   if (k == 0) {  // below the first level: force ∝ signal, position as at the first level
-    *force_n = kForceScale * f[0] * (m > 0.0f ? m / t.level_counts[0] : 0.0f);
-    *position_mm = kPositionScale * p[0];
+    *force_n = kForceScale * f[0] * lp.ratio0;
+    if (position_mm) *position_mm = kPositionScale * p[0];
     return;
   }
   if (k == levels) {
@@ -59,43 +107,53 @@ void column_response(const SensingTables& t, int j, float m, float* force_n, flo
     *beyond = true;
     if (levels == 1) {
       *force_n = kForceScale * f[0] * m / t.level_counts[0];
-      *position_mm = kPositionScale * p[0];
+      if (position_mm) *position_mm = kPositionScale * p[0];
       return;
     }
     const float u = (m - t.level_counts[levels - 2]) /
                     (t.level_counts[levels - 1] - t.level_counts[levels - 2]);
     const float force = kForceScale * lerp(f[levels - 2], f[levels - 1], u);
     *force_n = force > 0.0f ? force : 0.0f;
-    *position_mm = kPositionScale * p[levels - 1];
+    if (position_mm) *position_mm = kPositionScale * p[levels - 1];
     return;
   }
   // Quadratic through three levels (k−2 … k, or k−1 … k+1): along a column
   // the contact rolls, so force and position bend between levels.
-  int a = k - 1;
-  if (a + 2 >= levels) a = levels - 3;
-  if (a < 0) a = 0;
   if (levels < 3) {
     const float u = (m - t.level_counts[k - 1]) / (t.level_counts[k] - t.level_counts[k - 1]);
     *force_n = kForceScale * lerp(f[k - 1], f[k], u);
-    *position_mm = kPositionScale * lerp(p[k - 1], p[k], u);
+    if (position_mm) *position_mm = kPositionScale * lerp(p[k - 1], p[k], u);
     return;
   }
-  const float x0 = t.level_counts[a], x1 = t.level_counts[a + 1], x2 = t.level_counts[a + 2];
-  const float w0 = (m - x1) * (m - x2) / ((x0 - x1) * (x0 - x2));
-  const float w1 = (m - x0) * (m - x2) / ((x1 - x0) * (x1 - x2));
-  const float w2 = (m - x0) * (m - x1) / ((x2 - x0) * (x2 - x1));
-  *force_n = kForceScale * (w0 * f[a] + w1 * f[a + 1] + w2 * f[a + 2]);
-  *position_mm = kPositionScale * (w0 * p[a] + w1 * p[a + 1] + w2 * p[a + 2]);
+  const int a = quadratic_first(k, levels);
+  const float* w = lp.weights(t, a);
+  *force_n = kForceScale * (w[0] * f[a] + w[1] * f[a + 1] + w[2] * f[a + 2]);
+  if (position_mm) *position_mm = kPositionScale * (w[0] * p[a] + w[1] * p[a + 1] + w[2] * p[a + 2]);
+}
+
+// 2·sin(x/2) for x >= 0: its Taylor series to x⁷ up to 1 rad (the next
+// term is below 2·10⁻⁸ of the value, a fraction of a float's step), the
+// library's sine beyond.
+float two_sin_half(float x) {
+  if (x <= 1.0f) {
+    const float z = x * x;
+    return x + x * z * (-1.0f / 24.0f + z * (1.0f / 1920.0f + z * (-1.0f / 322560.0f)));
+  }
+  return 2.0f * std::sin(0.5f * x);
 }
 
 int nearest_node(const SensingTables& t, float s_mm) {
   int best = 0;
   float best_d = kInfinity;
+  // s increases along the nodes (check_tables): the distance falls, then
+  // rises; the first node farther than the best ends the search.
   for (int i = 0; i < t.node_count; ++i) {
     const float d = std::fabs(t.nodes[i].s_mm - s_mm);
     if (d < best_d) {
       best_d = d;
       best = i;
+    } else if (d > best_d) {
+      break;
     }
   }
   return best;
@@ -187,7 +245,7 @@ void FingerSensing::start_contact(const SensingTables& t, float angle, std::uint
   contact_angle_ = angle;
   wide_ = LineSmoother{};
   narrow_ = LineSmoother{};
-  smoothed_ = slope_ = 0.0f;
+  smoothed_ = slope_ = narrow_slope_ = 0.0f;
   last_angle_ = angle;
   last_smoothed_ = 0.0f;
   levels_seen_ = 0;
@@ -198,6 +256,8 @@ void FingerSensing::start_contact(const SensingTables& t, float angle, std::uint
   paper_node_ = t.prior_node_index;
   sigma_s_mm_ = 0.0f;
   fit_chi_ = 0.0f;
+  fit_confidence_ = 0.0f;
+  readout_below_ = -1;
   still_ = 0;
 }
 
@@ -212,7 +272,28 @@ void LineSmoother::add(float x, float y, float window_readings) {
   cxy = (1.0f - a) * (cxy + a * dx * dy);
 }
 
-void FingerSensing::smooth(const SensingTables& t, float angle, float counts) {
+namespace {
+
+// LineSmoother::add with its decay 1 − 1/window precomputed (the same value).
+void add_reading(LineSmoother& l, float x, float y, float decay) {
+  l.weight = l.weight * decay + 1.0f;
+  const float a = 1.0f / l.weight;
+  const float dx = x - l.mean_x;
+  const float dy = y - l.mean_y;
+  l.mean_x += a * dx;
+  l.mean_y += a * dy;
+  l.cxx = (1.0f - a) * (l.cxx + a * dx * dx);
+  l.cxy = (1.0f - a) * (l.cxy + a * dx * dy);
+}
+
+// LineSmoother::at with its slope already known.
+float line_at(const LineSmoother& l, float slope, float x) {
+  return l.mean_y + slope * (x - l.mean_x);
+}
+
+}  // namespace
+
+void FingerSensing::smooth(const SensingTables& t, const Derived& d, float angle, float counts) {
   // A line read at its newest end misses a curved signal by −y''·(W·Δx)²
   // (W readings of Δx each; docs/sensing.md §1): enough to move the level
   // crossings that locate the contact. Two windows, W and W/2, cancel that
@@ -222,19 +303,22 @@ void FingerSensing::smooth(const SensingTables& t, float angle, float counts) {
   // Glitch gate: a reading far off the line's prediction is held back for up
   // to three readings in a row (a spike), accepted after that (a real step).
   // Unchecked, one spike would latch a false level crossing for the grasp.
+  // The lines' slopes are those kept from their last reading.
   if (wide_.weight >= 4.0f) {
-    const float predicted = (4.0f * narrow_.at(x) - wide_.at(x)) / 3.0f;
-    const float gate = 8.0f * t.noise_counts + 6.0f;
-    if (std::fabs(y - predicted) > gate && outliers_ < 3) {
+    const float predicted =
+        (4.0f * line_at(narrow_, narrow_slope_, x) - line_at(wide_, slope_, x)) * (1.0f / 3.0f);
+    if (std::fabs(y - predicted) > d.gate_counts && outliers_ < 3) {
       ++outliers_;
       return;
     }
   }
   outliers_ = 0;
-  wide_.add(x, y, t.smoothing_readings);
-  narrow_.add(x, y, 0.5f * t.smoothing_readings);
+  add_reading(wide_, x, y, d.wide_decay);
+  add_reading(narrow_, x, y, d.narrow_decay);
   slope_ = wide_.slope();
-  smoothed_ = (4.0f * narrow_.at(x) - wide_.at(x)) / 3.0f;
+  narrow_slope_ = narrow_.slope();
+  smoothed_ =
+      (4.0f * line_at(narrow_, narrow_slope_, x) - line_at(wide_, slope_, x)) * (1.0f / 3.0f);
 }
 
 void FingerSensing::record_levels(const SensingTables& t, float angle) {
@@ -256,6 +340,27 @@ void FingerSensing::record_levels(const SensingTables& t, float angle) {
   if (crossed && levels_seen_ >= 2) fit_location(t);
 }
 
+namespace {
+
+// The location fit in integers: the level angles as multiples of
+// kRotationScale / 2^kFitShift rad (5·10⁻⁹ rad at 10 bits, finer than a
+// float's step at these angles), each relative to the first level's, so that
+// e and Δ of a pair are exact integers and their sums exact (no cancellation
+// in the centred sums however large the offset).
+constexpr int kFitShift = 10;
+constexpr float kFitUnitsPerRad = static_cast<float>(1 << kFitShift) / kRotationScale;
+// |turn| between two levels at most 2^26 units (1.3 rad; the table holds at
+// most 0.65 rad): every sum below fits in 64 bits for n <= kMaxLevels.
+constexpr float kFitMaxUnits = 67108863.0f;
+
+std::int32_t fit_units(float turn_rad) {
+  float v = turn_rad * kFitUnitsPerRad;
+  v = v > kFitMaxUnits ? kFitMaxUnits : (v >= -kFitMaxUnits ? v : -kFitMaxUnits);
+  return static_cast<std::int32_t>(v >= 0.0f ? v + 0.5f : v - 0.5f);
+}
+
+}  // namespace
+
 void FingerSensing::fit_location(const SensingTables& t) {
   // Each column predicts the turn since contact at which every level is
   // reached; the contact angle is an unknown offset. Between columns j and
@@ -266,36 +371,52 @@ void FingerSensing::fit_location(const SensingTables& t) {
   // Past the levels the fitted pair reaches, fewer columns could compete and
   // the fit would be pushed onto far ones: the location stays as found.
   if (fitted_ && n > fit_levels_) return;
-  const float inv_n = 1.0f / static_cast<float>(n);
+  static_assert(kMaxLevels <= 20, "the fit's 64-bit sums hold at most 20 levels");
+  constexpr float kUMax = static_cast<float>(1 << kFitShift);
+  std::int32_t phi[kMaxLevels];
+  for (int k = 1; k < n; ++k) phi[k] = fit_units(level_angle_[k] - level_angle_[0]);
+  const std::int64_t nn = n;
   float best_sse = kInfinity;
   float best_u = 0.0f;
   float best_spread = 0.0f;
   int best_j = -1;
   // Into local arrays: a level no pair reaches leaves the last fit in place.
+  // The sums of squares below are n / unit² times the physical ones.
   float hyp_sse[kHypotheses];
   float hyp_column[kHypotheses];
   int count = 0;
   for (int j = 0; j + 1 < t.column_count; ++j) {
     if (t.column_levels[j] < n || t.column_levels[j + 1] < n) continue;
     // e_k = φ_k − rot_j,k and Δ_k = rot_j+1,k − rot_j,k: fit e = φ₀ + u·Δ.
-    float me = 0.0f, md = 0.0f;
-    for (int k = 0; k < n; ++k) {
-      me += level_angle_[k] - kRotationScale * t.rotation[j][k];
-      md += kRotationScale * (t.rotation[j + 1][k] - t.rotation[j][k]);
+    // Both shifted by their k = 0 values (the fit does not see a shift).
+    const std::int16_t* r0 = t.rotation[j];
+    const std::int16_t* r1 = t.rotation[j + 1];
+    const std::int32_t e0 = r0[0], d0 = r1[0] - r0[0];
+    std::int64_t se = 0, see = 0, sdd = 0, sde = 0;
+    std::int32_t sd = 0;
+    for (int k = 1; k < n; ++k) {
+      const std::int32_t e = phi[k] - (r0[k] - e0) * (1 << kFitShift);
+      const std::int32_t d = (r1[k] - r0[k]) - d0;
+      se += e;
+      sd += d;
+      see += static_cast<std::int64_t>(e) * e;
+      sdd += static_cast<std::int64_t>(d) * d;
+      sde += static_cast<std::int64_t>(e) * d;
     }
-    me *= inv_n;
-    md *= inv_n;
-    float sdd = 0.0f, sde = 0.0f, see = 0.0f;
-    for (int k = 0; k < n; ++k) {
-      const float e = level_angle_[k] - kRotationScale * t.rotation[j][k] - me;
-      const float d = kRotationScale * (t.rotation[j + 1][k] - t.rotation[j][k]) - md;
-      sdd += d * d;
-      sde += d * e;
-      see += e * e;
+    // n × the centred sums, exactly.
+    const float cdd = static_cast<float>(nn * sdd - static_cast<std::int64_t>(sd) * sd);
+    const float cde = static_cast<float>(nn * sde - se * sd);
+    const float cee = static_cast<float>(nn * see - se * se);
+    // U = u · 2^kFitShift (e is in units 2^kFitShift finer than Δ).
+    float uu = cdd > 0.0f ? cde / cdd : 0.0f;
+    float sse;
+    if (uu > 0.0f && uu < kUMax) {
+      sse = cee - uu * cde;
+    } else {
+      uu = clampf(uu, 0.0f, kUMax);
+      sse = cee - 2.0f * uu * cde + uu * uu * cdd;
     }
-    float u = sdd > 0.0f ? sde / sdd : 0.0f;
-    u = clampf(u, 0.0f, 1.0f);
-    const float sse = see - 2.0f * u * sde + u * u * sdd;
+    const float u = uu * (1.0f / kUMax);
     // Keep the kHypotheses smallest, sorted (insertion into a tiny array).
     int at = count < kHypotheses ? count++ : kHypotheses;
     while (at > 0 && hyp_sse[at - 1] > sse) {
@@ -312,11 +433,17 @@ void FingerSensing::fit_location(const SensingTables& t) {
     if (sse < best_sse) {
       best_sse = sse;
       best_u = u;
-      best_spread = sdd;
+      best_spread = cdd;
       best_j = j;
     }
   }
   if (best_j < 0) return;  // every pair saturates before this level
+  // Back to rad²: e's unit is kRotationScale / 2^kFitShift, Δ's kRotationScale.
+  const float inv_n = 1.0f / static_cast<float>(n);
+  const float e_unit = kRotationScale / static_cast<float>(1 << kFitShift);
+  const float sse_scale = e_unit * e_unit * inv_n;
+  best_sse *= sse_scale;
+  best_spread *= kRotationScale * kRotationScale * inv_n;
   column_ = static_cast<float>(best_j) + best_u;
   const std::uint8_t a = t.column_levels[best_j], b = t.column_levels[best_j + 1];
   fit_levels_ = a < b ? a : b;
@@ -332,38 +459,158 @@ void FingerSensing::fit_location(const SensingTables& t) {
   const float spacing = t.column_s_mm[best_j + 1] - t.column_s_mm[best_j];
   sigma_s_mm_ = best_spread > 0.0f ? spacing * sigma_phi / std::sqrt(best_spread) : kInfinity;
   hypotheses_ = static_cast<std::uint8_t>(count);
+  const float inv_two_var = 1.0f / (2.0f * sigma_phi * sigma_phi);
   for (int h = 0; h < count; ++h) {
     hyp_column_[h] = hyp_column[h];
-    hyp_weight_[h] = std::exp(-(hyp_sse[h] - hyp_sse[0]) / (2.0f * sigma_phi * sigma_phi));
+    hyp_weight_[h] = std::exp(-(hyp_sse[h] - hyp_sse[0]) * sse_scale * inv_two_var);
   }
+  // The model method's confidence changes only here.
+  const float location = std::isfinite(sigma_s_mm_) ? std::exp(-0.5f * sigma_s_mm_) : 0.0f;
+  const float fit = fit_chi_ > 3.0f ? 3.0f / fit_chi_ : 1.0f;
+  fit_confidence_ = location * fit;
   fitted_ = true;
+  readout_below_ = -1;
+}
+
+void FingerSensing::prepare_readout(const SensingTables& t, int below) {
+  // Between two levels the hypotheses' columns keep their branches; when
+  // all take the same quadratic (through levels a … a+2), their weighted
+  // mean is one quadratic: its coefficients are set here, once per level.
+  if (readout_below_ == below) return;
+  readout_below_ = static_cast<std::int8_t>(below);
+  readout_first_ = -1;
+  const int k = below;
+  int used = 0;
+  int a = -1;
+  for (int h = 0; h < hypotheses_; ++h) {
+    if (h > 0 && hyp_weight_[h] < 1e-3f) break;  // as estimate_model
+    const float c = clampf(hyp_column_[h], 0.0f, static_cast<float>(t.column_count - 1));
+    int j = static_cast<int>(c);
+    if (j >= t.column_count - 1) j = t.column_count - 2;
+    for (int jj = j; jj <= j + 1; ++jj) {
+      const int levels = t.column_levels[jj];
+      if (levels < 3 || k <= 0 || k >= levels) return;  // its own branch
+      const int first = quadratic_first(k, levels);
+      if (a >= 0 && first != a) return;
+      a = first;
+    }
+    ++used;
+  }
+  if (used == 0) return;
+  float g[3] = {}, q[3] = {};
+  float total = 0.0f;
+  for (int h = 0; h < used; ++h) {
+    const float c = clampf(hyp_column_[h], 0.0f, static_cast<float>(t.column_count - 1));
+    int j = static_cast<int>(c);
+    if (j >= t.column_count - 1) j = t.column_count - 2;
+    const float u = c - static_cast<float>(j);
+    const float w = hyp_weight_[h];
+    for (int i = 0; i < 3; ++i) {
+      g[i] += w * lerp(t.force[j][a + i], t.force[j + 1][a + i], u);
+      if (h == 0) q[i] = lerp(t.position[j][a + i], t.position[j + 1][a + i], u);
+    }
+    total += w;
+  }
+  if (!(total > 0.0f)) return;
+  const float x0 = t.level_counts[a], x1 = t.level_counts[a + 1], x2 = t.level_counts[a + 2];
+  const float r[3] = {1.0f / ((x0 - x1) * (x0 - x2)), 1.0f / ((x1 - x0) * (x1 - x2)),
+                      1.0f / ((x2 - x0) * (x2 - x1))};
+  const float inv_total = 1.0f / total;
+  for (int i = 0; i < 3; ++i) {
+    readout_force_[i] = kForceScale * g[i] * inv_total * r[i];
+    readout_position_[i] = kPositionScale * q[i] * r[i];
+  }
+  readout_first_ = static_cast<std::int8_t>(a);
 }
 
 void FingerSensing::estimate_model(const SensingTables& t) {
   ContactEstimate& e = out_.model;
   e.flags = fitted_ ? kFlagNone : kFlagLocationPending;
-  // Before the fit (a few readings after contact) every column is as
-  // likely: their mean force errs less than any single guess.
-  const int count = fitted_ ? hypotheses_ : t.column_count;
-  float force = 0.0f, position = 0.0f, total = 0.0f;
-  for (int h = 0; h < count; ++h) {
-    const float c = clampf(fitted_ ? hyp_column_[h] : static_cast<float>(h), 0.0f,
-                           static_cast<float>(t.column_count - 1));
-    const float w = fitted_ ? hyp_weight_[h] : 1.0f;
-    if (fitted_ && h > 0 && w < 1e-3f) break;  // sorted: the rest weigh even less
-    int j = static_cast<int>(c);
-    if (j >= t.column_count - 1) j = t.column_count - 2;
-    const float u = c - static_cast<float>(j);
-    float f0 = 0.0f, p0 = 0.0f, f1 = 0.0f, p1 = 0.0f;
-    bool beyond0 = false, beyond1 = false;
-    column_response(t, j, smoothed_, &f0, &p0, &beyond0);
-    column_response(t, j + 1, smoothed_, &f1, &p1, &beyond1);
-    if (h == 0 && ((u < 1.0f && beyond0) || (u > 0.0f && beyond1))) e.flags |= kFlagBeyondTable;
-    force += w * lerp(f0, f1, u);
-    if (fitted_ ? h == 0 : h == static_cast<int>(column_ + 0.5f)) position = lerp(p0, p1, u);
-    total += w;
+  LevelPoint lp(t, smoothed_);
+  float force = 0.0f, position = 0.0f;
+  if (!fitted_) {
+    // Before the fit (a few readings after contact) every column is as
+    // likely: their mean force errs less than any single guess. Columns on
+    // the same quadratic share its weights, so their table forces are
+    // summed in integers first.
+    const int last = t.column_count - 1;
+    std::int32_t sum[2][3] = {};
+    std::int32_t sum0 = 0;  // below the first level
+    float others = 0.0f;
+    for (int j = 0; j <= last; ++j) {
+      const int levels = t.column_levels[j];
+      const int k = lp.below < levels ? lp.below : levels;
+      const std::int16_t* f = t.force[j];
+      if (levels >= 1 && k == 0) {
+        sum0 += f[0];
+      } else if (levels >= 3 && k > 0 && k < levels) {
+        const int a = quadratic_first(k, levels);
+        // k = below here, so a is below − 1 or below − 2.
+        std::int32_t* s3 = sum[a == lp.below - 1 ? 0 : 1];
+        s3[0] += f[a];
+        s3[1] += f[a + 1];
+        s3[2] += f[a + 2];
+      } else {
+        float fj = 0.0f;
+        bool beyond = false;
+        column_response(t, lp, j, &fj, nullptr, &beyond);
+        others += fj;
+      }
+    }
+    float total_force = others;
+    if (sum0 != 0) total_force += kForceScale * static_cast<float>(sum0) * lp.ratio0;
+    for (int i = 0; i < 2; ++i) {
+      if (sum[i][0] == 0 && sum[i][1] == 0 && sum[i][2] == 0) continue;
+      const int a = lp.below - 1 - i;
+      const float* w = lp.weights(t, a);
+      total_force += kForceScale * (w[0] * static_cast<float>(sum[i][0]) +
+                                    w[1] * static_cast<float>(sum[i][1]) +
+                                    w[2] * static_cast<float>(sum[i][2]));
+    }
+    force = total_force / static_cast<float>(t.column_count);
+    // Column 0 (u = 0) sets the flag; the prior column the position.
+    const int levels0 = t.column_levels[0];
+    if (levels0 == 0 || lp.below >= levels0) e.flags |= kFlagBeyondTable;
+    const int h = static_cast<int>(column_ + 0.5f);
+    if (h >= 0 && h <= last) {
+      const int j = h < last ? h : last - 1;
+      const float u = static_cast<float>(h - j);
+      float f0 = 0.0f, p0 = 0.0f, f1 = 0.0f, p1 = 0.0f;
+      bool beyond0 = false, beyond1 = false;
+      column_response(t, lp, j, &f0, &p0, &beyond0);
+      column_response(t, lp, j + 1, &f1, &p1, &beyond1);
+      position = lerp(p0, p1, u);
+    }
+  } else if (prepare_readout(t, lp.below), readout_first_ >= 0) {
+    // One quadratic for every hypothesis: no column look-up on this tick.
+    const float* x = t.level_counts + readout_first_;
+    const float d0 = smoothed_ - x[0], d1 = smoothed_ - x[1], d2 = smoothed_ - x[2];
+    const float n0 = d1 * d2, n1 = d0 * d2, n2 = d0 * d1;
+    force = n0 * readout_force_[0] + n1 * readout_force_[1] + n2 * readout_force_[2];
+    position = n0 * readout_position_[0] + n1 * readout_position_[1] + n2 * readout_position_[2];
+  } else {
+    float total = 0.0f;
+    for (int h = 0; h < hypotheses_; ++h) {
+      const float c = clampf(hyp_column_[h], 0.0f, static_cast<float>(t.column_count - 1));
+      const float w = hyp_weight_[h];
+      if (h > 0 && w < 1e-3f) break;  // sorted: the rest weigh even less
+      int j = static_cast<int>(c);
+      if (j >= t.column_count - 1) j = t.column_count - 2;
+      const float u = c - static_cast<float>(j);
+      float f0 = 0.0f, p0 = 0.0f, f1 = 0.0f, p1 = 0.0f;
+      bool beyond0 = false, beyond1 = false;
+      column_response(t, lp, j, &f0, h == 0 ? &p0 : nullptr, &beyond0);
+      column_response(t, lp, j + 1, &f1, h == 0 ? &p1 : nullptr, &beyond1);
+      if (h == 0) {
+        if ((u < 1.0f && beyond0) || (u > 0.0f && beyond1)) e.flags |= kFlagBeyondTable;
+        position = lerp(p0, p1, u);
+      }
+      force += w * lerp(f0, f1, u);
+      total += w;
+    }
+    force = total > 0.0f ? force / total : 0.0f;
   }
-  e.force_n = total > 0.0f ? force / total : 0.0f;
+  e.force_n = force;
   e.position_s_mm = position;
   e.first_contact_s_mm = column_s(t, column_);
   e.node_id = t.nodes[nearest_node(t, e.position_s_mm)].node_id;
@@ -373,12 +620,29 @@ void FingerSensing::estimate_model(const SensingTables& t) {
   }
   if (!(sigma_s_mm_ <= kUnobservableSigmaMm)) e.flags |= kFlagNotObservable;
   if (levels_seen_ >= 3 && fit_chi_ > 5.0f) e.flags |= kFlagPoorFit;
-  const float location = std::isfinite(sigma_s_mm_) ? std::exp(-0.5f * sigma_s_mm_) : 0.0f;
-  const float fit = fit_chi_ > 3.0f ? 3.0f / fit_chi_ : 1.0f;
-  e.confidence = location * fit;
+  e.confidence = fit_confidence_;
 }
 
-void FingerSensing::estimate_paper(const SensingTables& t, float angle) {
+void FingerSensing::Derived::prepare(const SensingTables& t) {
+  wide_decay = 1.0f - 1.0f / t.smoothing_readings;
+  narrow_decay = 1.0f - 1.0f / (0.5f * t.smoothing_readings);
+  gate_counts = 8.0f * t.noise_counts + 6.0f;
+  rope_mm_per_count = static_cast<float>(t.rope_sign) / t.counts_per_rope_mm;
+  const float spacing = t.node_count > 1 ? (t.nodes[t.node_count - 1].s_mm - t.nodes[0].s_mm) /
+                                               static_cast<float>(t.node_count - 1)
+                                         : 10.0f;
+  inv_spacing_mm = 1.0f / spacing;
+  for (int i = 0; i < kMaxContactNodes; ++i) {
+    const PaperNode& n = t.nodes[i];
+    const bool used = i < t.node_count && n.rope_mm_per_n != 0.0f;
+    n_per_rope_mm[i] = used ? 1.0f / n.rope_mm_per_n : 0.0f;
+    k_tip_n_per_n[i] = used ? n.k_i9_n_per_mm * std::sqrt(n.tip_dx_mm_per_n * n.tip_dx_mm_per_n +
+                                                          n.tip_dy_mm_per_n * n.tip_dy_mm_per_n)
+                            : 0.0f;
+  }
+}
+
+void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, float angle) {
   // Eq. 7 with the rigid-top reading of Fig. 4: between moments b and c the
   // part of the finger beyond the contact turns about the (held) contact
   // point, so the tip's chord S_bc and the top's turn A_bc give the
@@ -388,49 +652,50 @@ void FingerSensing::estimate_paper(const SensingTables& t, float angle) {
   // F = k_i9 · s_i9 (Eq. 6). Derivation: docs/sensing.md §3.
   ContactEstimate& e = out_.paper;
   const float turn = angle - contact_angle_;
-  const float rope_mm = static_cast<float>(t.rope_sign) * smoothed_ / t.counts_per_rope_mm;
-  const float c = std::cos(turn);
-  const float s = std::sin(turn);
-  float best_mismatch = kInfinity;
+  const float rope_mm = smoothed_ * d.rope_mm_per_count;
+  // The base turns by −turn in the finger frame at moment b: the tip's chord
+  // is |R(−turn)·(T₀ + u) − T₀| = |u + T₀ − R(turn)·T₀| = |u + W|, with
+  // W = ((1 − cos)·x₀ + sin·y₀, (1 − cos)·y₀ − sin·x₀) and 1 − cos = 2 sin²(turn/2)
+  // (no cancellation against T₀).
+  const float sh = std::sin(0.5f * turn);
+  const float ch = std::cos(0.5f * turn);
+  const float s = 2.0f * sh * ch;
+  const float one_minus_c = 2.0f * sh * sh;
+  const float wx = one_minus_c * t.tip_x_mm + s * t.tip_y_mm;
+  const float wy = one_minus_c * t.tip_y_mm - s * t.tip_x_mm;
+  // The mismatch |chord / den − FD| as the fraction num / den (den > 0).
+  float best_num = kInfinity, best_den = 1.0f;
   int best = -1;
   bool decided = false;
   for (int i = 0; i < t.node_count; ++i) {
     const PaperNode& n = t.nodes[i];
-    const float force = rope_mm / n.rope_mm_per_n;
+    const float force = rope_mm * d.n_per_rope_mm[i];
     if (!(force > 0.0f)) continue;
-    const float ux = t.tip_x_mm + force * n.tip_dx_mm_per_n;
-    const float uy = t.tip_y_mm + force * n.tip_dy_mm_per_n;
-    // The base turns by −turn in the finger frame at moment b.
-    const float dx = c * ux + s * uy - t.tip_x_mm;
-    const float dy = -s * ux + c * uy - t.tip_y_mm;
-    const float chord = std::sqrt(dx * dx + dy * dy);
     const float top_turn = std::fabs(force * n.tip_rotation_rad_per_n - turn);
     if (top_turn < kPaperMinTurnRad) continue;
     decided = true;
-    const float fd = chord / (2.0f * std::sin(0.5f * top_turn));
-    const float mismatch = std::fabs(fd - n.distance_to_tip_mm);
-    if (mismatch < best_mismatch) {
-      best_mismatch = mismatch;
+    const float dx = wx + force * n.tip_dx_mm_per_n;
+    const float dy = wy + force * n.tip_dy_mm_per_n;
+    const float chord = std::sqrt(dx * dx + dy * dy);
+    const float den = two_sin_half(top_turn);
+    const float num = std::fabs(chord - den * n.distance_to_tip_mm);
+    if (num * best_den < best_num * den) {
+      best_num = num;
+      best_den = den;
       best = i;
     }
   }
   e.flags = kFlagNone;
   if (decided && best >= 0) {
     paper_node_ = static_cast<std::uint8_t>(best);
-    const float spacing = t.node_count > 1 ? (t.nodes[t.node_count - 1].s_mm - t.nodes[0].s_mm) /
-                                                 static_cast<float>(t.node_count - 1)
-                                           : 10.0f;
-    e.confidence = std::exp(-best_mismatch / spacing);
+    e.confidence = std::exp(-(best_num / best_den) * d.inv_spacing_mm);
   } else {
     e.flags |= kFlagLocationPending;
     e.confidence = 0.0f;
   }
   const PaperNode& n = t.nodes[paper_node_];
-  const float force = rope_mm / n.rope_mm_per_n;
-  const float tip_x = force * n.tip_dx_mm_per_n;
-  const float tip_y = force * n.tip_dy_mm_per_n;
-  const float s_i9 = std::sqrt(tip_x * tip_x + tip_y * tip_y);
-  e.force_n = force > 0.0f ? n.k_i9_n_per_mm * s_i9 : 0.0f;
+  const float force = rope_mm * d.n_per_rope_mm[paper_node_];
+  e.force_n = force > 0.0f ? force * d.k_tip_n_per_n[paper_node_] : 0.0f;
   e.position_s_mm = n.s_mm;
   e.first_contact_s_mm = n.s_mm;
   e.node_id = n.node_id;
@@ -438,6 +703,14 @@ void FingerSensing::estimate_paper(const SensingTables& t, float angle) {
 
 const FingerReadout& FingerSensing::update(const SensingTables& t, const DriveTracker& drive,
                                            std::uint16_t adc_code, std::uint32_t time_us) {
+  Derived d;
+  d.prepare(t);
+  return update(t, d, drive, adc_code, time_us);
+}
+
+const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived& derived,
+                                           const DriveTracker& drive, std::uint16_t adc_code,
+                                           std::uint32_t time_us) {
   if (!has_first_) {
     has_first_ = true;
     first_code_ = adc_code;
@@ -478,7 +751,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const DriveTr
       return out_;
     }
   }
-  smooth(t, angle, counts);
+  smooth(t, derived, angle, counts);
   record_levels(t, angle);
   out_.rope_counts = static_cast<float>(t.rope_sign) * smoothed_;
   out_.turn_since_contact_rad = angle - contact_angle_;
@@ -491,7 +764,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const DriveTr
     out_.moment = GraspMoment::kContact;
   }
   estimate_model(t);
-  estimate_paper(t, angle);
+  estimate_paper(t, derived, angle);
   // Release: the smoothed signal is back near the baseline.
   if (smoothed_ < 0.5f * t.detect_threshold_counts && drive.moving()) {
     if (++inside_ >= t.detect_consecutive) {
@@ -510,12 +783,18 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const DriveTr
 void GripperSensing::reset() {
   drive_.reset();
   for (FingerSensing& f : fingers_) f.reset();
+  derived_for_ = nullptr;
 }
 
 void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps,
                             const std::uint16_t (&adc_codes)[kFingerCount], std::uint32_t time_us) {
+  if (derived_for_ != &tables) {
+    derived_.prepare(tables);
+    derived_for_ = &tables;
+  }
   drive_.update(tables, microsteps);
-  for (int i = 0; i < kFingerCount; ++i) fingers_[i].update(tables, drive_, adc_codes[i], time_us);
+  for (int i = 0; i < kFingerCount; ++i)
+    fingers_[i].update(tables, derived_, drive_, adc_codes[i], time_us);
 }
 
 }  // namespace ropegrip::sensing

@@ -78,6 +78,8 @@ struct LineSmoother {
   float at(float x) const { return mean_y + slope() * (x - mean_x); }
 };
 
+class GripperSensing;
+
 class FingerSensing {
  public:
   void reset();
@@ -86,12 +88,31 @@ class FingerSensing {
   const FingerReadout& readout() const { return out_; }
 
  private:
+  friend class GripperSensing;
+  // Values derived from the tables alone, used on every tick in contact: the
+  // smoothers' decays and the paper method's per-node constants (no division
+  // on the tick). GripperSensing keeps one for all fingers; a FingerSensing
+  // used on its own derives them per update (same values, same results).
+  struct Derived {
+    float wide_decay = 0.0f;    // 1 − 1/W
+    float narrow_decay = 0.0f;  // 1 − 1/(W/2)
+    float gate_counts = 0.0f;   // the glitch gate
+    float rope_mm_per_count = 0.0f;  // rope_sign / counts_per_rope_mm
+    float inv_spacing_mm = 0.0f;     // 1 / the paper's node spacing
+    float n_per_rope_mm[kMaxContactNodes] = {};  // 1 / c_L
+    float k_tip_n_per_n[kMaxContactNodes] = {};  // k_i9 · |tip displacement per newton|
+    void prepare(const SensingTables& t);
+  };
+  const FingerReadout& update(const SensingTables& tables, const Derived& derived,
+                              const DriveTracker& drive, std::uint16_t adc_code,
+                              std::uint32_t time_us);
   void start_contact(const SensingTables& t, float angle, std::uint32_t time_us);
-  void smooth(const SensingTables& t, float angle, float counts);
+  void smooth(const SensingTables& t, const Derived& d, float angle, float counts);
   void record_levels(const SensingTables& t, float angle);
   void fit_location(const SensingTables& t);
   void estimate_model(const SensingTables& t);
-  void estimate_paper(const SensingTables& t, float angle);
+  void prepare_readout(const SensingTables& t, int below);
+  void estimate_paper(const SensingTables& t, const Derived& d, float angle);
 
   FingerReadout out_;
   // Baseline of the free finger (counts relative to the first reading, so
@@ -109,7 +130,8 @@ class FingerSensing {
   // combined to cancel their curvature bias (docs/sensing.md §1).
   LineSmoother wide_, narrow_;
   float smoothed_ = 0.0f;  // sign-corrected: positive when pressed
-  float slope_ = 0.0f;     // d(smoothed)/dφ, counts per rad
+  float slope_ = 0.0f;     // d(smoothed)/dφ, counts per rad (the wide line's slope)
+  float narrow_slope_ = 0.0f;  // the narrow line's slope, as of its last reading
   float contact_angle_ = 0.0f;
   float last_angle_ = 0.0f;
   float last_smoothed_ = 0.0f;
@@ -126,6 +148,14 @@ class FingerSensing {
   float hyp_weight_[kHypotheses] = {};
   float sigma_s_mm_ = 0.0f;
   float fit_chi_ = 0.0f;
+  float fit_confidence_ = 0.0f;  // the model method's confidence, from the last fit
+  // The model read-out between two levels, for the fit's hypotheses when
+  // they all sit on one quadratic: force and position are then
+  // Σ (Π_{l≠i} (m − x_l)) · coefficient_i (cleared by a fit or a contact).
+  std::int8_t readout_below_ = -1;  // levels below the signal it is for (−1: none)
+  std::int8_t readout_first_ = -1;  // its quadratic's first level (−1: no common quadratic)
+  float readout_force_[3] = {};
+  float readout_position_[3] = {};
   bool fitted_ = false;
   std::uint8_t paper_node_ = 0;  // index into tables.nodes
   std::uint8_t outliers_ = 0;    // readings in a row rejected by the glitch gate
@@ -143,6 +173,9 @@ class GripperSensing {
  private:
   DriveTracker drive_;
   FingerSensing fingers_[kFingerCount];
+  // Derived from *derived_for_ (reset() forgets it: tables replaced in place).
+  const SensingTables* derived_for_ = nullptr;
+  FingerSensing::Derived derived_;
 };
 
 }  // namespace ropegrip::sensing
