@@ -46,6 +46,34 @@ double number(const Where& w, const std::string& column, const std::string& text
 
 }  // namespace
 
+namespace {
+
+int find_column(const std::vector<std::string>& header, const std::string& name, const Where& w) {
+  const auto it = std::find(header.begin(), header.end(), name);
+  if (it == header.end()) fail(w, "", "no column '" + name + "' in the header");
+  return static_cast<int>(it - header.begin());
+}
+
+bool has_column(const std::vector<std::string>& header, const std::string& name) {
+  return std::find(header.begin(), header.end(), name) != header.end();
+}
+
+std::uint32_t adc_code(const Where& w, const std::string& column, const std::string& text) {
+  const double code = number(w, column, text);
+  if (code != std::floor(code) || code < 0.0 || code > 65535.0)
+    fail(w, column, "'" + text + "' is not an ADC code 0 … 65535");
+  return static_cast<std::uint32_t>(code);
+}
+
+long whole_microsteps(const Where& w, const std::string& text) {
+  const double steps = number(w, "microsteps", text);
+  if (steps != std::floor(steps) || std::fabs(steps) > 1e9)
+    fail(w, "microsteps", "'" + text + "' is not a whole number of microsteps");
+  return static_cast<long>(steps);
+}
+
+}  // namespace
+
 RecordedGrasp read_grasp_csv(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::invalid_argument(path + ": cannot read the file");
@@ -54,9 +82,16 @@ RecordedGrasp read_grasp_csv(const std::string& path) {
   std::string line;
   long line_no = 0;
   std::vector<std::string> header;
-  int col_time = -1, col_steps = -1;
+  // A studio recording has a row per frame (telemetry, then its plant_truth);
+  // the other logs a row per control tick.
+  bool studio = false;
+  int col_time = -1, col_steps = -1, col_kind = -1;
   std::array<int, twin::kFingerCount> col_adc{-1, -1, -1}, col_ref{-1, -1, -1};
   double last_time = -1.0;
+  bool pending = false;  // studio: a telemetry row waiting for its plant_truth
+  long pending_time_us = 0;
+  twin::TwinSample sample;
+  long telemetry_rows = 0;
   while (std::getline(in, line)) {
     ++line_no;
     if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -65,17 +100,16 @@ RecordedGrasp read_grasp_csv(const std::string& path) {
     const Where w{path, line_no};
     if (header.empty()) {
       header = cells;
-      const auto find = [&](const std::string& name) {
-        const auto it = std::find(header.begin(), header.end(), name);
-        if (it == header.end()) fail(w, "", "no column '" + name + "' in the header");
-        return static_cast<int>(it - header.begin());
-      };
-      col_time = find("time_s");
-      col_steps = find("microsteps");
+      studio = has_column(header, "kind") && has_column(header, "time_us");
+      col_time = find_column(header, studio ? "time_us" : "time_s", w);
+      col_steps = find_column(header, "microsteps", w);
+      if (studio) col_kind = find_column(header, "kind", w);
       for (int i = 0; i < twin::kFingerCount; ++i) {
-        const std::string f = "f" + std::to_string(i + 1) + "_";
-        col_adc[static_cast<std::size_t>(i)] = find(f + "adc_code");
-        col_ref[static_cast<std::size_t>(i)] = find(f + "reference_force_n");
+        const auto f = static_cast<std::size_t>(i);
+        // The studio numbers fingers from 0 and puts the truth under t0_ … t2_.
+        const std::string k = std::to_string(studio ? i : i + 1);
+        col_adc[f] = find_column(header, "f" + k + "_adc_code", w);
+        col_ref[f] = find_column(header, (studio ? "t" : "f") + k + "_reference_force_n", w);
       }
       continue;
     }
@@ -84,31 +118,72 @@ RecordedGrasp read_grasp_csv(const std::string& path) {
           w, "",
           std::to_string(cells.size()) + " cells, the header has " + std::to_string(header.size()));
     }
+    const auto cell = [&](int c) -> const std::string& {
+      return cells[static_cast<std::size_t>(c)];
+    };
+    if (studio) {
+      const std::string& kind = cell(col_kind);
+      if (kind == "telemetry") {
+        ++telemetry_rows;
+        const double t_us = number(w, "time_us", cell(col_time));
+        if (pending && g.run.samples.empty()) break;  // no reference at all: said below
+        if (pending)
+          fail(w, "kind", "the telemetry before this row has no plant_truth (a lost frame?)");
+        sample = twin::TwinSample{};
+        sample.time_s = 1e-6 * t_us;
+        if (!(sample.time_s > last_time)) fail(w, "time_us", "time does not increase");
+        // The sensing runs once per 1 ms control tick: it needs every tick.
+        if (last_time >= 0.0 && std::fabs(sample.time_s - last_time - 1e-3) > 1e-6) {
+          fail(w, "time_us",
+               "telemetry " + std::to_string(std::lround(1e6 * (sample.time_s - last_time))) +
+                   " µs after the last: calibration needs a frame every 1 ms control tick "
+                   "(record with telemetry every 1 tick)");
+        }
+        last_time = sample.time_s;
+        sample.microsteps = whole_microsteps(w, cell(col_steps));
+        for (int i = 0; i < twin::kFingerCount; ++i) {
+          const auto f = static_cast<std::size_t>(i);
+          sample.fingers[f].adc_code =
+              adc_code(w, "f" + std::to_string(i) + "_adc_code", cell(col_adc[f]));
+        }
+        pending = true;
+        pending_time_us = std::lround(t_us);
+      } else if (kind == "plant_truth" && pending) {
+        if (std::lround(number(w, "time_us", cell(col_time))) != pending_time_us)
+          fail(w, "time_us", "a plant_truth row whose time is not its telemetry's");
+        std::array<double, twin::kFingerCount> ref{};
+        for (int i = 0; i < twin::kFingerCount; ++i) {
+          const auto f = static_cast<std::size_t>(i);
+          ref[f] = number(w, "t" + std::to_string(i) + "_reference_force_n", cell(col_ref[f]));
+        }
+        g.run.samples.push_back(sample);
+        g.reference_force_n.push_back(ref);
+        pending = false;
+      }
+      continue;  // events and the rest carry nothing the fit uses
+    }
     twin::TwinSample s;
-    s.time_s = number(w, "time_s", cells[static_cast<std::size_t>(col_time)]);
+    s.time_s = number(w, "time_s", cell(col_time));
     if (!(s.time_s > last_time)) fail(w, "time_s", "time does not increase");
     last_time = s.time_s;
-    const double steps = number(w, "microsteps", cells[static_cast<std::size_t>(col_steps)]);
-    if (steps != std::floor(steps) || std::fabs(steps) > 1e9)
-      fail(w, "microsteps",
-           "'" + cells[static_cast<std::size_t>(col_steps)] +
-               "' is not a whole number of microsteps");
-    s.microsteps = static_cast<long>(steps);
+    s.microsteps = whole_microsteps(w, cell(col_steps));
     std::array<double, twin::kFingerCount> ref{};
     for (int i = 0; i < twin::kFingerCount; ++i) {
       const auto f = static_cast<std::size_t>(i);
       const std::string name = "f" + std::to_string(i + 1) + "_";
-      const double code = number(w, name + "adc_code", cells[static_cast<std::size_t>(col_adc[f])]);
-      if (code != std::floor(code) || code < 0.0 || code > 65535.0)
-        fail(w, name + "adc_code",
-             "'" + cells[static_cast<std::size_t>(col_adc[f])] + "' is not an ADC code 0 … 65535");
-      s.fingers[f].adc_code = static_cast<std::uint32_t>(code);
-      ref[f] = number(w, name + "reference_force_n", cells[static_cast<std::size_t>(col_ref[f])]);
+      s.fingers[f].adc_code = adc_code(w, name + "adc_code", cell(col_adc[f]));
+      ref[f] = number(w, name + "reference_force_n", cell(col_ref[f]));
     }
     g.run.samples.push_back(s);
     g.reference_force_n.push_back(ref);
   }
   if (header.empty()) throw std::invalid_argument(path + ": empty file, no header");
+  if (studio && telemetry_rows > 0 && g.run.samples.empty()) {
+    throw std::invalid_argument(path +
+                                ": telemetry but no plant_truth rows, so no reference force (a "
+                                "real board's recording needs the object's force sensor logged "
+                                "as fK_reference_force_n, see docs/calibration.md)");
+  }
   if (g.run.samples.size() < 10)
     throw std::invalid_argument(path + ": " + std::to_string(g.run.samples.size()) +
                                 " samples, expected a whole grasp");

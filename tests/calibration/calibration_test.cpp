@@ -105,5 +105,50 @@ TEST(Calibration, GraspLogsAreReadByColumnNameAndDefectsAreNamed) {
   EXPECT_NE(message("empty.csv", "").find("empty file"), std::string::npos);
 }
 
+TEST(Calibration, StudioRecordingsArePairedTelemetryAndTruthAtEveryTick) {
+  const std::string dir = ::testing::TempDir();
+  std::string header =
+      "# ropegrip studio recording\nhost_time_s,kind,sequence,time_us,state,microsteps";
+  for (int k = 0; k < 3; ++k) header += ",f" + std::to_string(k) + "_adc_code";
+  for (int k = 0; k < 3; ++k) header += ",t" + std::to_string(k) + "_reference_force_n";
+  header += ",event_kind\n";
+  const auto rows = [](int step_us, bool truth) {
+    std::string r;
+    for (int k = 0; k < 12; ++k) {
+      const std::string t = std::to_string(1000000 + step_us * k);
+      r += "0.1,telemetry," + std::to_string(2 * k) + "," + t + ",1," + std::to_string(4 * k) +
+           ",2048,2049,2050,,,,\n";
+      if (truth)
+        r += "0.1,plant_truth," + std::to_string(2 * k + 1) + "," + t + ",,,,,,0.5,0.25,0,\n";
+      if (k == 5) r += "0.1,event,99," + t + ",,,,,,,,,0\n";
+    }
+    return r;
+  };
+  const auto write = [&](const std::string& name, const std::string& text) {
+    const std::string path = dir + "/" + name;
+    std::ofstream(path) << text;
+    return path;
+  };
+  const RecordedGrasp g = read_grasp_csv(write("studio.csv", header + rows(1000, true)));
+  ASSERT_EQ(g.run.samples.size(), 12u);
+  EXPECT_DOUBLE_EQ(g.run.samples[3].time_s, 1.003);
+  EXPECT_EQ(g.run.samples[3].microsteps, 12);
+  EXPECT_EQ(g.run.samples[3].fingers[2].adc_code, 2050u);
+  EXPECT_EQ(g.reference_force_n[3][1], 0.25);
+  const auto message = [&](const std::string& name, const std::string& text) {
+    try {
+      read_grasp_csv(write(name, text));
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message("every10.csv", header + rows(10000, true))
+                .find("10000 µs after the last: calibration needs a frame every 1 ms"),
+            std::string::npos);
+  EXPECT_NE(message("board.csv", header + rows(1000, false)).find("no plant_truth rows"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace ropegrip::calibration
