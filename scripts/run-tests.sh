@@ -6,6 +6,9 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup-debian.sh
 start=$(date +%s)
+# The host-asan test preset leaves out four tests that build the full
+# sensing tables several times (minutes each under the sanitizers): the
+# release run has them, and smaller tests take the same code through ASan.
 for preset in host-release host-asan; do
   echo "== $preset"
   cmake --preset "$preset" >/dev/null

@@ -220,9 +220,7 @@ struct Pass {
 
 // One estimate of every grasp with the tables of `config`.
 Pass estimate_all(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
-                  int threads) {
-  sensing::TableOptions options;
-  options.threads = threads;
+                  const sensing::TableOptions& options) {
   const sensing::SensingTables tables = sensing::build_sensing_tables(config, options);
   Pass p;
   for (const RecordedGrasp& g : grasps) {
@@ -260,7 +258,8 @@ Pass estimate_all(const model::GripperConfig& config, const std::vector<Recorded
 }  // namespace
 
 ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
-                       int threads) {
+                       int threads, sensing::TableOptions table_options) {
+  table_options.threads = threads;
   if (grasps.empty()) throw std::invalid_argument("calibration: no grasps given");
   ModulusFit fit;
   model::GripperConfig current = config;
@@ -269,7 +268,7 @@ ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<Rec
   Pass pass;
   for (int it = 0; it < 5; ++it) {
     current.material.youngs_modulus_mpa = e0 * factor;
-    pass = estimate_all(current, grasps, threads);
+    pass = estimate_all(current, grasps, table_options);
     if (pass.n < 50 || pass.sum_ff <= 0.0) {
       throw std::invalid_argument("calibration: " + std::to_string(pass.n) +
                                   " samples in contact above 5 % of the reference peak, "
@@ -289,7 +288,7 @@ ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<Rec
   }
   // The residuals after the last scale step, from the last estimate.
   current.material.youngs_modulus_mpa = e0 * factor;
-  pass = estimate_all(current, grasps, threads);
+  pass = estimate_all(current, grasps, table_options);
   fit.factor = factor;
   fit.modulus_mpa = e0 * factor;
   fit.samples = pass.n;

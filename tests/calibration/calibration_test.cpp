@@ -37,6 +37,32 @@ TEST(Calibration, AModulusFifteenPercentOffIsRecoveredAndTheErrorIsBackToTheExac
   EXPECT_EQ(cal.model.size(), off.cases.size());
 }
 
+TEST(Calibration, TheFitLoopConvergesOnCoarseTables) {
+  // The fit's whole loop (estimate, scale, rebuild) on coarse tables and a
+  // coarse twin: quick enough for the sanitizer build, where the nine-case
+  // acceptance test above is left out (CMakePresets.json, host-asan).
+  model::GripperConfig config = model::load_preset("paper");
+  config.twin.elements_per_segment = 2;
+  std::vector<RecordedGrasp> grasps;
+  for (int node : {12, 14}) {
+    twin::GraspCase g;
+    g.diameter_mm = 90.0;
+    g.contact_node = node;
+    g.seed = 7;
+    g.modulus_error = 0.15;
+    grasps.push_back(recorded_grasp(twin::simulate_grasp(config, g), "coarse"));
+  }
+  sensing::TableOptions coarse;
+  coarse.columns = 10;
+  coarse.levels = 12;
+  coarse.elements_per_segment = 2;
+  const ModulusFit fit = fit_modulus(config, grasps, 2, coarse);
+  EXPECT_NEAR(fit.factor, 1.15, 0.05 * 1.15);
+  EXPECT_LE(fit.iterations, 5);
+  EXPECT_EQ(fit.finger_factors.size(), 6u);
+  EXPECT_LT(fit.mean_rel_after, fit.mean_rel_before);
+}
+
 TEST(Calibration, TheConfigTextKeepsItsCommentsAndRefusesAMissingKey) {
   ModulusFit fit;
   fit.factor = 1.2;

@@ -12,6 +12,7 @@
 
 #include "ropegrip/experiment/experiment.hpp"
 #include "ropegrip/model/gripper_config.hpp"
+#include "ropegrip/sensing/offline/table_generator.hpp"
 #include "ropegrip/twin/gripper_twin.hpp"
 
 namespace ropegrip::calibration {
@@ -53,8 +54,9 @@ struct ModulusFit {
 // built from the config at the current E, fits F_ref ≈ a · F̂, scales E by a,
 // and repeats until a changes by less than 10⁻⁴ (at most 5 times). Throws
 // std::invalid_argument without usable samples.
+// `table_options` sets the tables' resolution (its threads are `threads`).
 ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
-                       int threads = 2);
+                       int threads = 2, sensing::TableOptions table_options = {});
 
 // `config_text` (the TOML the config came from) with material.youngs_modulus_mpa
 // set to `modulus_mpa` and a comment on how it was found; comments and the

@@ -11,3 +11,6 @@ target_compile_definitions(studio_sil_live_test PRIVATE
   ROPEGRIP_SIL_PROGRAM="$<TARGET_FILE:ropegrip-sil>"
   ROPEGRIP_TEST_ARTIFACT_DIR="${CMAKE_BINARY_DIR}/artifacts/studio")
 add_dependencies(studio_sil_live_test ropegrip-sil)
+if(ROPEGRIP_SANITIZE)
+  target_compile_definitions(studio_sil_live_test PRIVATE ROPEGRIP_SIL_FAST=1)
+endif()

@@ -56,6 +56,8 @@ bool FdSerialPort::read_byte(std::uint8_t* out) {
 }
 
 void FdSerialPort::write(const std::uint8_t* data, std::size_t size) {
+  // Shutting down (the abort flag): what is not sent is not a link loss.
+  if (abort_ != nullptr && *abort_ != 0 && wait_) return;
   if (tx_.size() + size > capacity_) {
     if (wait_ && (abort_ == nullptr || *abort_ == 0)) flush();
     if (tx_.size() + size > capacity_) {
