@@ -39,6 +39,20 @@ void CoreLink::send_hello() {
   send(out);
 }
 
+template <class Message>
+bool CoreLink::decode_or_nack(const p::Frame& frame, Message* out) {
+  if (p::decode_message(frame, out) == p::Status::kOk) return true;
+  send_nack(frame.header.sequence, p::NackReason::kBadValue);
+  return false;
+}
+
+bool CoreLink::drive_still_or_nack(std::uint16_t sequence) {
+  // Tables change only while the drive is still: idle or in fault.
+  if (core_.state() == State::kIdle || core_.state() == State::kFault) return true;
+  send_nack(sequence, p::NackReason::kWrongState);
+  return false;
+}
+
 void CoreLink::send_ack(std::uint16_t sequence) {
   p::Ack ack;
   ack.acked_sequence = sequence;
@@ -80,20 +94,14 @@ void CoreLink::handle(const p::Frame& frame) {
   switch (frame.header.type) {
     case p::MessageType::kHello: {
       p::Hello in;
-      if (p::decode_message(frame, &in) != p::Status::kOk) {
-        send_nack(seq, p::NackReason::kBadValue);
-        return;
-      }
+      if (!decode_or_nack(frame, &in)) return;
       decoder_.restart_sequence();
       send_hello();
       return;
     }
     case p::MessageType::kStartGrasp: {
       p::StartGrasp m;
-      if (p::decode_message(frame, &m) != p::Status::kOk) {
-        send_nack(seq, p::NackReason::kBadValue);
-        return;
-      }
+      if (!decode_or_nack(frame, &m)) return;
       const sensing::SensingTables* t = core_.tables();
       const float speed = t ? m.speed_mm_per_s * t->microsteps_per_mm : 0.0f;
       send_result(seq, core_.start_grasp(static_cast<GraspMode>(m.mode), m.target_microsteps,
@@ -124,10 +132,7 @@ void CoreLink::handle(const p::Frame& frame) {
     case p::MessageType::kHilSensorSample: {
       if (hil_ == nullptr) break;
       p::HilSensorSample m;
-      if (p::decode_message(frame, &m) != p::Status::kOk) {
-        send_nack(seq, p::NackReason::kBadValue);
-        return;
-      }
+      if (!decode_or_nack(frame, &m)) return;
       hil_->on_sensor_sample(m);  // lock-step: answered by the next step position, not an ack
       return;
     }
@@ -171,19 +176,13 @@ void CoreLink::handle_param(const p::Frame& frame) {
   const std::uint16_t seq = frame.header.sequence;
   if (frame.header.type == p::MessageType::kGetParam) {
     p::GetParam m;
-    if (p::decode_message(frame, &m) != p::Status::kOk) {
-      send_nack(seq, p::NackReason::kBadValue);
-      return;
-    }
+    if (!decode_or_nack(frame, &m)) return;
     const ParamInfo* info = find_param(m.param_id);
     send_param_result(seq, m.param_id, info ? ParamResult::kOk : ParamResult::kUnknown);
     return;
   }
   p::SetParam m;
-  if (p::decode_message(frame, &m) != p::Status::kOk) {
-    send_nack(seq, p::NackReason::kBadValue);
-    return;
-  }
+  if (!decode_or_nack(frame, &m)) return;
   if (static_cast<ParamId>(m.param_id) == ParamId::kTelemetryEveryTicks) {
     const ParamInfo* info = find_param(m.param_id);
     if (info == nullptr || m.value < info->min || m.value > info->max ||
@@ -202,14 +201,8 @@ void CoreLink::handle_param(const p::Frame& frame) {
 void CoreLink::handle_chunk(const p::Frame& frame) {
   const std::uint16_t seq = frame.header.sequence;
   p::TableChunk m;
-  if (p::decode_message(frame, &m) != p::Status::kOk) {
-    send_nack(seq, p::NackReason::kBadValue);
-    return;
-  }
-  if (core_.state() != State::kIdle && core_.state() != State::kFault) {
-    send_nack(seq, p::NackReason::kWrongState);
-    return;
-  }
+  if (!decode_or_nack(frame, &m)) return;
+  if (!drive_still_or_nack(seq)) return;
   if (m.offset == 0) {
     // A first chunk (re)starts the upload; the tables in use stay as they are.
     upload_total_ = 0;
@@ -235,14 +228,8 @@ void CoreLink::handle_chunk(const p::Frame& frame) {
 void CoreLink::handle_commit(const p::Frame& frame) {
   const std::uint16_t seq = frame.header.sequence;
   p::TableCommit m;
-  if (p::decode_message(frame, &m) != p::Status::kOk) {
-    send_nack(seq, p::NackReason::kBadValue);
-    return;
-  }
-  if (core_.state() != State::kIdle && core_.state() != State::kFault) {
-    send_nack(seq, p::NackReason::kWrongState);
-    return;
-  }
+  if (!decode_or_nack(frame, &m)) return;
+  if (!drive_still_or_nack(seq)) return;
   const bool complete = upload_total_ != 0 && m.total_bytes == upload_total_ &&
                         upload_next_ == upload_total_ && upload_.store->finish();
   upload_total_ = 0;  // one commit per upload, valid or not

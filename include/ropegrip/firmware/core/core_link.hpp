@@ -66,6 +66,11 @@ class CoreLink {
   void handle_chunk(const protocol::Frame& frame);
   void handle_commit(const protocol::Frame& frame);
   void send_param_result(std::uint16_t sequence, std::uint16_t id, ParamResult result);
+  // Decodes the frame's message, or answers nack "bad value" and returns false.
+  template <class Message>
+  bool decode_or_nack(const protocol::Frame& frame, Message* out);
+  // True while idle or in fault; else answers nack "wrong state".
+  bool drive_still_or_nack(std::uint16_t sequence);
   void send_ack(std::uint16_t sequence);
   void send_nack(std::uint16_t sequence, protocol::NackReason reason);
   void send_result(std::uint16_t sequence, CommandResult result);
