@@ -152,6 +152,11 @@ FrameDecoder::FrameDecoder(std::uint8_t* buffer, std::size_t capacity)
     : buffer_(buffer), capacity_(capacity) {}
 
 void FrameDecoder::reset_frame() {
+  clear_frame();
+  synced_ = false;
+}
+
+void FrameDecoder::clear_frame() {
   size_ = 0;
   encoded_bytes_ = 0;
   block_left_ = 0;
@@ -186,22 +191,37 @@ Status FrameDecoder::fail(Status status) {
   return status;
 }
 
+Status FrameDecoder::refuse(Status status) {
+  if (synced_) return fail(status);
+  // Joined mid-stream (docs/protocol.md §1): the first bytes after
+  // construction or reset_frame() may be the tail of a frame sent before we
+  // listened. A tail is not an error; a whole frame there still decodes.
+  counters_.bytes_before_sync += static_cast<std::uint32_t>(encoded_bytes_);
+  return Status::kNeedMore;
+}
+
 Status FrameDecoder::push(std::uint8_t byte) {
   if (byte == kDelimiter) {
     const Status status = end_of_frame();
     const bool discarded = discarding_;
-    reset_frame();
+    const Status result = discarded || status == Status::kFrame || status == Status::kNeedMore
+                              ? status
+                              : refuse(status);
+    clear_frame();
+    synced_ = true;
     // A frame too long was reported when it overflowed: its end is silent.
-    if (discarded) return Status::kNeedMore;
-    return status == Status::kFrame || status == Status::kNeedMore ? status : fail(status);
+    return discarded ? Status::kNeedMore : result;
   }
-  if (discarding_) return Status::kNeedMore;
+  if (discarding_) {
+    if (!synced_) ++counters_.bytes_before_sync;
+    return Status::kNeedMore;
+  }
   ++encoded_bytes_;
   if (block_left_ == 0) {  // a code byte: the previous block's implied zero, if any, is real
     if (zero_pending_) {
       if (size_ == capacity_) {
         discarding_ = true;
-        return fail(Status::kTooLong);
+        return refuse(Status::kTooLong);
       }
       buffer_[size_++] = 0;
     }
@@ -211,7 +231,7 @@ Status FrameDecoder::push(std::uint8_t byte) {
   }
   if (size_ == capacity_) {
     discarding_ = true;
-    return fail(Status::kTooLong);
+    return refuse(Status::kTooLong);
   }
   buffer_[size_++] = byte;
   --block_left_;

@@ -110,15 +110,18 @@ TEST(FrameDecoder, EverySingleBitFlipIsRejectedCountedAndTheNextFrameDecodes) {
       Bytes corrupt = bad;
       corrupt[i] ^= static_cast<std::uint8_t>(1u << bit);
       TestDecoder d;
-      const std::vector<Status> s = d.feed(concat({corrupt, next}));
+      // Mid-stream (after a frame): a flip of the leading delimiter too is an
+      // error, not the tail of a frame sent before the decoder listened.
+      const std::vector<Status> s = d.feed(concat({good_frame(39), corrupt, next}));
       ++flips;
-      // Exactly one frame, and it is the good one.
-      ASSERT_EQ(std::count(s.begin(), s.end(), Status::kFrame), 1)
+      // Two frames, and the second is the good one after the corrupt one.
+      ASSERT_EQ(std::count(s.begin(), s.end(), Status::kFrame), 2)
           << "byte " << i << " bit " << bit;
+      ASSERT_EQ(s.front(), Status::kFrame);
       EXPECT_EQ(s.back(), Status::kFrame);
       EXPECT_EQ(d.headers.back().sequence, 41);
       EXPECT_EQ(d.bodies.back(), ack_body(0xBEEF));
-      const auto errors = static_cast<std::uint32_t>(s.size() - 1);
+      const auto errors = static_cast<std::uint32_t>(s.size() - 2);
       EXPECT_GE(errors, 1u) << "byte " << i << " bit " << bit;
       EXPECT_EQ(d.decoder.counters().errors(), errors);
     }
@@ -263,9 +266,55 @@ TEST(FrameDecoder, ResetFrameDropsAPartialFrame) {
   d.decoder.reset_frame();
   const Bytes rest(frame.begin() + 5, frame.end());
   const std::vector<Status> s = d.feed(concat({rest, good_frame(2)}));
-  ASSERT_EQ(s.size(), 2u);
-  EXPECT_NE(s[0], Status::kFrame);  // the tail alone is not a frame
-  EXPECT_EQ(s[1], Status::kFrame);
+  // The tail alone is not a frame, and after a reset it is no error either.
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_EQ(s[0], Status::kFrame);
+  EXPECT_EQ(d.headers.back().sequence, 2);
+  EXPECT_EQ(d.decoder.counters().errors(), 0u);
+  EXPECT_EQ(d.decoder.counters().bytes_before_sync, rest.size() - 1);  // less its delimiter
+}
+
+TEST(FrameDecoder, JoiningMidStreamSkipsTheTailOfAFrameWithoutAnError) {
+  // The studio opens a port the board has been writing to: it may begin in
+  // the middle of a frame, even in the middle of a COBS block.
+  const Bytes frame = frame_bytes(MessageType::kTelemetry, 7, telemetry_like_body());
+  for (std::size_t cut = 2; cut < frame.size(); ++cut) {  // cut 1: a whole frame
+    TestDecoder d;
+    const Bytes tail(frame.begin() + static_cast<std::ptrdiff_t>(cut), frame.end());
+    const std::vector<Status> s = d.feed(concat({tail, good_frame(8), good_frame(9)}));
+    ASSERT_EQ(s.size(), 2u) << "cut at " << cut;
+    EXPECT_EQ(s[0], Status::kFrame);
+    EXPECT_EQ(d.headers.front().sequence, 8);
+    EXPECT_EQ(d.decoder.counters().errors(), 0u) << "cut at " << cut;
+    EXPECT_EQ(d.decoder.counters().bytes_before_sync, tail.size() - 1) << "cut at " << cut;
+    // Synchronised now: the same tail is an error from here on.
+    const std::vector<Status> again = d.feed(concat({Bytes{0x00}, tail}));
+    if (tail.size() > 1) {
+      ASSERT_EQ(again.size(), 1u) << "cut at " << cut;
+      EXPECT_NE(again[0], Status::kFrame);
+      EXPECT_EQ(d.decoder.counters().errors(), 1u);
+    }
+  }
+}
+
+TEST(FrameDecoder, AWholeFrameBeforeTheFirstDelimiterStillDecodes) {
+  // A frame whose leading delimiter was lost (or a sender that writes none).
+  const Bytes frame = good_frame(3);
+  TestDecoder d;
+  const std::vector<Status> s = d.feed(Bytes(frame.begin() + 1, frame.end()));
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_EQ(s[0], Status::kFrame);
+  EXPECT_EQ(d.decoder.counters().bytes_before_sync, 0u);
+}
+
+TEST(FrameDecoder, AnOverlongTailBeforeTheFirstDelimiterIsNoError) {
+  TestDecoder d;
+  const Bytes noise(3 * kMaxFrameBytes, 0x41);
+  const std::vector<Status> s = d.feed(concat({noise, good_frame(4)}));
+  ASSERT_EQ(s.size(), 1u);
+  EXPECT_EQ(s[0], Status::kFrame);
+  EXPECT_EQ(d.decoder.counters().errors(), 0u);
+  EXPECT_EQ(d.decoder.counters().bytes_before_sync, noise.size());
 }
 
 TEST(FrameEncoder, ASmallBufferIsRefusedAndNeverOverrun) {

@@ -128,6 +128,10 @@ struct DecoderCounters {
   std::uint32_t sequence_gaps = 0;
   std::uint32_t dropped_frames = 0;
   std::uint32_t sequence_restarts = 0;
+  // Bytes of a partial frame ended by the first delimiter after
+  // construction or reset_frame(): the tail of a frame sent before this
+  // side listened (a whole frame there decodes as usual). Not an error.
+  std::uint32_t bytes_before_sync = 0;
 
   std::uint32_t errors() const {
     return bad_crc + bad_cobs + too_long + truncated + bad_version + unknown_type + bad_length;
@@ -150,11 +154,14 @@ class FrameDecoder {
   void reset_counters() { counters_ = {}; }
   // Forget the sequence baseline (e.g. after a hello from a restarted peer).
   void restart_sequence() { have_sequence_ = false; }
-  // Drop a partial frame (e.g. after the link was reopened).
+  // Drop a partial frame and wait for the next delimiter, as after
+  // construction (e.g. after the link was reopened).
   void reset_frame();
 
  private:
   Status end_of_frame();
+  void clear_frame();
+  Status refuse(Status status);  // fail(), or a tail before the first delimiter
   Status fail(Status status);
   void track_sequence(std::uint16_t sequence);
 
@@ -165,6 +172,7 @@ class FrameDecoder {
   std::uint8_t block_left_ = 0;    // data bytes still due in the current COBS block
   bool zero_pending_ = false;      // the block just ended stands for a 0x00 (unless last)
   bool discarding_ = false;        // after kTooLong: skip to the next delimiter
+  bool synced_ = false;            // a delimiter seen since construction / reset_frame()
   bool have_sequence_ = false;
   std::uint16_t next_sequence_ = 0;
   Frame frame_;

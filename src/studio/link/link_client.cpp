@@ -68,6 +68,17 @@ LinkClient::LinkClient(LinkOptions options, QObject* parent)
           [this](const p::PlantTruth&, quint16 seq) { on_device_frame(seq); });
   connect(&reader_, &LinkReader::eventReceived, this,
           [this](const p::Event&, quint16 seq) { on_device_frame(seq); });
+  connect(&reader_, &LinkReader::frameRefused, this, &LinkClient::on_frame_refused);
+}
+
+void LinkClient::on_frame_refused(p::Status, const QString& message) {
+  // Each refusal is counted (reader().counters()); the log names the first
+  // few of a connection and then every 100th, so line noise cannot flood it.
+  ++refused_logged_;
+  if (refused_logged_ <= kRefusalsLoggedInFull || refused_logged_ % 100 == 0)
+    emit logMessage(QStringLiteral("%1 (refusal %2 of this connection)")
+                        .arg(message)
+                        .arg(refused_logged_));
 }
 
 QString LinkClient::peer_firmware() const {
@@ -102,6 +113,7 @@ void LinkClient::open_link(QIODevice* device) {
   peer_ = {};
   last_device_sequence_.reset();
   hellos_sent_ = 0;
+  refused_logged_ = 0;
   reader_.reset_counters();
   set_state(LinkState::kHandshaking, QStringLiteral("hello sent, waiting for the device's hello"));
   reader_.attach(device);  // may already deliver the device's hello

@@ -94,6 +94,25 @@ TEST(LinkClient, RefusesFramesOfAnotherProtocolVersion) {
   EXPECT_TRUE(rig.client.state_message().contains(QStringLiteral("protocol version 3")));
 }
 
+TEST(LinkClient, LogsRefusedFramesAFewInFullThenEveryHundredth) {
+  Rig rig;
+  rig.connect_link();
+  QSignalSpy log(&rig.client, &LinkClient::logMessage);
+  // 0x00, a code byte promising 5 bytes, one byte, 0x00: a frame cut mid-block.
+  const QByteArray cut = QByteArray::fromHex("00050100");
+  for (int i = 0; i < 250; ++i) rig.device.inject(cut);
+  EXPECT_EQ(rig.client.reader().counters().refused(), 250u);
+  std::vector<QString> refusals;
+  for (const QList<QVariant>& args : log) {
+    const QString line = args.at(0).toString();
+    if (line.contains(QStringLiteral("refused"))) refusals.push_back(line);
+  }
+  ASSERT_EQ(refusals.size(), 12u);  // 1 … 10, 100, 200
+  EXPECT_TRUE(refusals[0].contains(QStringLiteral("bad COBS"))) << refusals[0].toStdString();
+  EXPECT_TRUE(refusals[0].contains(QStringLiteral("refusal 1 of this connection")));
+  EXPECT_TRUE(refusals[11].contains(QStringLiteral("refusal 200 of")));
+}
+
 TEST(LinkClient, GivesUpTheHandshakeWithAReason) {
   Rig rig;
   rig.answer_hello = false;

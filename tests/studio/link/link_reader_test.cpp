@@ -200,6 +200,26 @@ TEST(LinkReader, ReportsADisconnectMidFrameAndDeliversNothingHalf) {
   EXPECT_EQ(reader.counters().decoder.errors(), 0u);
 }
 
+TEST(LinkReader, JoiningAStreamMidFrameRefusesNothing) {
+  // The board (or the SIL) writes from boot: the port may open mid-frame.
+  testing::ensure_core_app();
+  testing::FakeDevice device;
+  LinkReader reader;
+  Capture got(reader);
+  reader.attach(&device);
+  device.inject(frame_of(synthetic_telemetry(40), 0).mid(9));
+  device.inject(frame_of(synthetic_telemetry(41), 1));
+  ASSERT_EQ(got.telemetry.size(), 1u);
+  EXPECT_EQ(got.telemetry[0].time_us, synthetic_telemetry(41).time_us);
+  EXPECT_EQ(reader.counters().refused(), 0u);
+  EXPECT_GT(reader.counters().decoder.bytes_before_sync, 0u);
+  // Once in step, the same cut frame is refused and counted.
+  device.inject(frame_of(synthetic_telemetry(42), 2).mid(9));
+  device.inject(frame_of(synthetic_telemetry(43), 3));
+  EXPECT_EQ(got.telemetry.size(), 2u);
+  EXPECT_EQ(reader.counters().refused(), 1u);
+}
+
 TEST(LinkReader, ReportsClosingTheBufferAsADisconnect) {
   testing::ensure_core_app();
   QByteArray bytes = frame_of(synthetic_telemetry(5), 0);

@@ -87,6 +87,10 @@ TEST(SilLive, GraspAtFullRateWithNoLostFrameRecordedAndPlotted) {
   QString why;
   ASSERT_TRUE(w.start_recording(QString::fromStdString(csv), &why)) << why.toStdString();
   const std::uint64_t telemetry_before = w.model().counters().telemetry;
+  // The studio may have joined the stream mid-frame (the SIL writes from
+  // boot): that frame's plant_truth then had no telemetry. The claim is for
+  // every frame since the recording began.
+  const std::uint64_t unmatched_before = w.model().counters().unmatched_truth;
 
   QSignalSpy done(&w.client(), &link::LinkClient::commandFinished);
   const auto seq = w.client().start_grasp_to_force(10.0f, 10.0f);
@@ -130,15 +134,15 @@ TEST(SilLive, GraspAtFullRateWithNoLostFrameRecordedAndPlotted) {
   // 1. No lost frame, on either side.
   EXPECT_EQ(counters.decoder.dropped_frames, 0u);
   EXPECT_EQ(counters.decoder.sequence_gaps, 0u);
-  EXPECT_EQ(counters.refused(), 0u);
+  EXPECT_EQ(counters.refused(), 0u) << w.log_text().toStdString();
   const QRegularExpression summary(QStringLiteral("tx (\\d+) bytes, (\\d+) frames dropped"));
   const QRegularExpressionMatch m = summary.match(w.log_text());
   ASSERT_TRUE(m.hasMatch()) << w.log_text().toStdString();
   EXPECT_EQ(m.captured(2).toInt(), 0) << "the SIL dropped frames";
   EXPECT_LE(counters.bytes, m.captured(1).toULongLong());
   // Every telemetry had its plant_truth, and the grasp ran at 1 kHz.
-  EXPECT_EQ(live.counters().unmatched_truth, 0u);
-  EXPECT_EQ(live.counters().truths, live.counters().telemetry);
+  EXPECT_EQ(live.counters().unmatched_truth, unmatched_before) << w.log_text().toStdString();
+  EXPECT_LE(live.counters().truths, live.counters().telemetry);
   for (std::size_t k = 1; k < live.samples().size(); ++k)
     ASSERT_EQ(live.samples()[k].t_us - live.samples()[k - 1].t_us, 1000) << "sample " << k;
 
@@ -158,6 +162,10 @@ TEST(SilLive, GraspAtFullRateWithNoLostFrameRecordedAndPlotted) {
   // The live model holds the whole session (less than its 60 s window).
   ASSERT_GE(live.samples().size(), telemetry_rows);
   const std::size_t offset = live.samples().size() - telemetry_rows;
+  // Every recorded telemetry had its plant_truth (the SIL sends it in the
+  // same write, right after).
+  for (std::size_t k = offset; k < live.samples().size(); ++k)
+    ASSERT_TRUE(live.samples()[k].has_truth) << "sample " << k;
   for (std::size_t k = 0; k < telemetry_rows; ++k) {
     const model::Sample& a = live.samples()[offset + k];
     const model::Sample& b = replayed.samples()[k];

@@ -143,6 +143,7 @@ class LinkClient : public QObject {
   void finish_upload(bool ok, const QString& message);
   void finish_command(quint16 sequence, bool ok, const QString& message);
   void on_device_frame(quint16 sequence);
+  void on_frame_refused(protocol::Status status, const QString& message);
 
   LinkOptions options_;
   LinkReader reader_;
@@ -160,6 +161,8 @@ class LinkClient : public QObject {
   qint64 next_heartbeat_ms_ = 0;
   std::optional<quint16> emergency_sequence_;
   int emergency_sent_ = 0;
+  static constexpr int kRefusalsLoggedInFull = 10;
+  int refused_logged_ = 0;
   QElapsedTimer clock_;
   QTimer tick_;
 };
