@@ -51,6 +51,7 @@ struct SimulateOptions {
   double modulus_error = 0.0;
   double object_stiffness_n_per_mm = 0.0;
   std::string csv_path;
+  bool estimate = false;  // also run the firmware's sensing on the grasp
   bool json = false;
 };
 int run_simulate(const SimulateOptions& options);

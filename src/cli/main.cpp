@@ -72,6 +72,9 @@ int main(int argc, char** argv) {
   simulate_cmd->add_option("--object-stiffness-n-per-mm", sim.object_stiffness_n_per_mm,
                            "compliant object (default: rigid)");
   simulate_cmd->add_option("--out", sim.csv_path, "write every control tick as CSV");
+  simulate_cmd->add_flag("--estimate", sim.estimate,
+                         "run the firmware's sensing on the grasp (tables built from the config) "
+                         "and print its force, location and object stiffness per finger");
   simulate_cmd->add_flag("--json", sim.json, "print one JSON document on stdout");
 
   cli::ExperimentOptions exp;

@@ -5,7 +5,9 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "ropegrip/experiment/experiment.hpp"
 #include "ropegrip/model/angles.hpp"
+#include "ropegrip/sensing/offline/table_generator.hpp"
 #include "ropegrip/twin/gripper_twin.hpp"
 
 namespace ropegrip::cli {
@@ -95,6 +97,26 @@ int run_simulate(const SimulateOptions& o) {
                          {"sensor_offset_counts", t.sensor_offset_counts}}}});
   }
   j["fingers"] = fingers;
+  if (o.estimate) {
+    // What the firmware would say: its sensing replayed on the grasp's
+    // microsteps and ADC codes, with tables built from the config alone.
+    const sensing::SensingTables tables = sensing::build_sensing_tables(config);
+    const experiment::GraspEstimates estimates = experiment::estimate_grasp(tables, run);
+    nlohmann::json est = nlohmann::json::array();
+    for (int i = 0; i < twin::kFingerCount; ++i) {
+      const experiment::EstimateSample& e = estimates.back()[static_cast<size_t>(i)];
+      est.push_back({{"finger", i + 1},
+                     {"contact", e.contact},
+                     {"force_n", e.model.force_n},
+                     {"position_s_mm", e.model.position_s_mm},
+                     {"node", e.model.node_id},
+                     {"object_levels", e.object.levels},
+                     {"object_compliance_mm_per_n", e.object.compliance_mm_per_n},
+                     {"object_compliance_sigma_mm_per_n", e.object.sigma_mm_per_n},
+                     {"object_stiffness_n_per_mm", sensing::object_stiffness_n_per_mm(e.object)}});
+    }
+    j["estimate"] = est;
+  }
   if (o.json) {
     std::cout << j.dump(2) << "\n";
     return 0;
@@ -122,6 +144,29 @@ int run_simulate(const SimulateOptions& o) {
                 f["final_force_n"].get<double>(), f["peak_force_n"].get<double>(),
                 f["final_position_s_mm"].get<double>(), f["final_rope_change_mm"].get<double>(),
                 f["final_adc_code"].get<unsigned>());
+  }
+  if (o.estimate) {
+    std::printf("the firmware's sensing (model method) at the last tick:\n");
+    std::printf("  %6s %10s %12s %5s %26s %22s\n", "finger", "force_n", "position_mm", "node",
+                "object_compliance_mm_per_n", "object_stiffness_n_per_mm");
+    for (const auto& e : j["estimate"]) {
+      const float k = e["object_stiffness_n_per_mm"].get<float>();
+      char stiffness[64];
+      if (e["object_levels"].get<int>() == 0) {
+        std::snprintf(stiffness, sizeof stiffness, "(not yet)");
+      } else if (k > 0.0f) {
+        std::snprintf(stiffness, sizeof stiffness, "%.2f", static_cast<double>(k));
+      } else {
+        std::snprintf(stiffness, sizeof stiffness, "rigid");
+      }
+      char compliance[64];
+      std::snprintf(compliance, sizeof compliance, "%.4f +- %.4f",
+                    e["object_compliance_mm_per_n"].get<double>(),
+                    e["object_compliance_sigma_mm_per_n"].get<double>());
+      std::printf("  %6d %10.4f %12.3f %5d %26s %22s\n", e["finger"].get<int>(),
+                  e["force_n"].get<double>(), e["position_s_mm"].get<double>(),
+                  e["node"].get<int>(), compliance, stiffness);
+    }
   }
   if (!o.csv_path.empty()) std::printf("wrote %s\n", o.csv_path.c_str());
   return 0;

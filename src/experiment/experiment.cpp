@@ -89,7 +89,7 @@ GraspEstimates estimate_grasp(const sensing::SensingTables& tables, const twin::
     std::array<EstimateSample, twin::kFingerCount> row;
     for (int i = 0; i < sensing::kFingerCount; ++i) {
       const sensing::FingerReadout& r = sensing.finger(i);
-      row[static_cast<size_t>(i)] = EstimateSample{r.moment, r.contact, r.paper, r.model};
+      row[static_cast<size_t>(i)] = EstimateSample{r.moment, r.contact, r.paper, r.model, r.object};
     }
     out.push_back(row);
   }

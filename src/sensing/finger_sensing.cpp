@@ -37,7 +37,7 @@ float code_difference(std::uint16_t code, std::uint16_t reference, std::uint16_t
 // the shared level_counts only: done once per update, for every column.
 struct LevelPoint {
   float m = 0.0f;
-  int below = 0;       // levels k with level_counts[k] <= m
+  int below = 0;        // levels k with level_counts[k] <= m
   float ratio0 = 0.0f;  // m / level_counts[0] (0 unless m > 0), below the first level
   int a[2] = {-1, -1};  // the weights of the quadratic through levels a … a+2
   float w[2][3] = {};
@@ -128,7 +128,8 @@ void column_response(const SensingTables& t, LevelPoint& lp, int j, float* force
   const int a = quadratic_first(k, levels);
   const float* w = lp.weights(t, a);
   *force_n = kForceScale * (w[0] * f[a] + w[1] * f[a + 1] + w[2] * f[a + 2]);
-  if (position_mm) *position_mm = kPositionScale * (w[0] * p[a] + w[1] * p[a + 1] + w[2] * p[a + 2]);
+  if (position_mm)
+    *position_mm = kPositionScale * (w[0] * p[a] + w[1] * p[a + 1] + w[2] * p[a + 2]);
 }
 
 // 2·sin(x/2) for x >= 0: its Taylor series to x⁷ up to 1 rad (the next
@@ -259,6 +260,9 @@ void FingerSensing::start_contact(const SensingTables& t, float angle, std::uint
   fit_confidence_ = 0.0f;
   readout_below_ = -1;
   still_ = 0;
+  out_.object = ObjectEstimate{};
+  object_pair_ = -1;
+  object_swept_levels_ = 0;
 }
 
 void LineSmoother::add(float x, float y, float window_readings) {
@@ -338,6 +342,155 @@ void FingerSensing::record_levels(const SensingTables& t, float angle) {
   last_angle_ = angle;
   last_smoothed_ = smoothed_;
   if (crossed && levels_seen_ >= 2) fit_location(t);
+}
+
+namespace {
+
+constexpr int kMinObjectLevels = 5;
+
+// The object fit on one pair of columns (j, j+1) over the first n_seen
+// levels (those the pair reaches): replaces *best if its residual variance
+// is below *best_var.
+// Against a compliant object the finger turns φ_k = φ₀ + rot_k(s₀) +
+// C · ∫₀^F_k dF/L(F) to reach level k: rot and F the rigid table's turn and
+// force at first-contact position s₀, L the force's lever (the object's
+// approach per radian), C the object's give per newton (docs/sensing.md
+// §7). The surplus turn looks like a contact further along the flank, so
+// the location and C are fitted together, per neighbouring pair of columns
+// (s₀ between them at u), with φ₀ free: least squares in (u, C) after
+// centring.
+bool fit_object_pair(const SensingTables& t, int j, int n_seen, const float* level_angle,
+                     float* best_var, ObjectEstimate* best) {
+  int n = n_seen;
+  if (n > t.column_levels[j]) n = t.column_levels[j];
+  if (n > t.column_levels[j + 1]) n = t.column_levels[j + 1];
+  if (n < kMinObjectLevels || t.column_lever_mm[j] == 0.0f || t.column_lever_mm[j + 1] == 0.0f)
+    return false;
+  const std::int16_t* r0 = t.rotation[j];
+  const std::int16_t* r1 = t.rotation[j + 1];
+  const std::int16_t* f0 = t.force[j];
+  const std::int16_t* f1 = t.force[j + 1];
+  const float lever_a0 = t.column_lever_mm[j], lever_a1 = t.column_lever_mm[j + 1];
+  const float lever_b0 = t.column_lever_mm_per_n[j], lever_b1 = t.column_lever_mm_per_n[j + 1];
+  float u = 0.5f;
+  float g = 0.0f;
+  float sse = kInfinity;
+  float sff = 0.0f;
+  float det = 0.0f;
+  float sdd = 0.0f;
+  // Twice: the force at the level depends (mildly) on u.
+  for (int pass = 0; pass < 2; ++pass) {
+    float me = 0.0f, md = 0.0f, mf = 0.0f;
+    float e[kMaxLevels], d[kMaxLevels], f[kMaxLevels];
+    // f_k = ∫₀^F_k dF / L(F): the turn per unit of compliance (rad · N/mm),
+    // midpoint rule between levels.
+    const float lever_a = lerp(lever_a0, lever_a1, u), lever_b = lerp(lever_b0, lever_b1, u);
+    float force_before = 0.0f, turn_per_compliance = 0.0f;
+    for (int k = 0; k < n; ++k) {
+      e[k] = (level_angle[k] - level_angle[0]) - kRotationScale * static_cast<float>(r0[k]);
+      d[k] = kRotationScale * static_cast<float>(r1[k] - r0[k]);
+      const float force = kForceScale * lerp(f0[k], f1[k], u);
+      const float lever = lever_a + lever_b * 0.5f * (force + force_before);
+      turn_per_compliance += (force - force_before) / (lever > 1.0f ? lever : 1.0f);
+      force_before = force;
+      f[k] = turn_per_compliance;
+      me += e[k];
+      md += d[k];
+      mf += f[k];
+    }
+    const float inv_n = 1.0f / static_cast<float>(n);
+    me *= inv_n;
+    md *= inv_n;
+    mf *= inv_n;
+    float see = 0.0f, sde = 0.0f, sfe = 0.0f, sdf = 0.0f;
+    sdd = sff = 0.0f;
+    for (int k = 0; k < n; ++k) {
+      const float ce = e[k] - me, cd = d[k] - md, cf = f[k] - mf;
+      see += ce * ce;
+      sdd += cd * cd;
+      sff += cf * cf;
+      sde += cd * ce;
+      sfe += cf * ce;
+      sdf += cd * cf;
+    }
+    det = sdd * sff - sdf * sdf;
+    if (!(sff > 0.0f)) break;
+    float uu = det > 0.0f ? (sff * sde - sdf * sfe) / det : 0.0f;
+    float gg;
+    if (det > 0.0f && uu >= 0.0f && uu <= 1.0f) {
+      gg = (sdd * sfe - sdf * sde) / det;
+    } else {
+      // On the pair's edge: u fixed there, g alone.
+      uu = clampf(uu, 0.0f, 1.0f);
+      gg = (sfe - uu * sdf) / sff;
+    }
+    u = uu;
+    g = gg;
+    sse = see - 2.0f * u * sde - 2.0f * g * sfe + u * u * sdd + g * g * sff + 2.0f * u * g * sdf;
+  }
+  // Pairs reach different numbers of levels: compared by the residual
+  // variance (three parameters: φ₀, u, C).
+  const float var = (sse > 0.0f ? sse : 0.0f) / static_cast<float>(n - 3);
+  if (!(var < *best_var)) return false;
+  *best_var = var;
+  // Standard error of C: the residual variance times (A⁻¹)_CC = sdd / det.
+  const float inv_gg = det > 0.0f ? sdd / det : (sff > 0.0f ? 1.0f / sff : 0.0f);
+  best->levels = static_cast<std::uint8_t>(n);
+  best->compliance_mm_per_n = g;
+  best->sigma_mm_per_n = std::sqrt(var * inv_gg);
+  return true;
+}
+
+}  // namespace
+
+void FingerSensing::step_object_fit(const SensingTables& t, bool drive_moving) {
+  // One pair of columns per reading, and only while the drive is still (the
+  // grasp holding or paused): the sweep over every pair costs too much for
+  // one control tick on the MCU, and all the levels are in by then. A new
+  // level starts it again.
+  if (!fitted_ || levels_seen_ < kMinObjectLevels) return;
+  if (object_pair_ < 0) {
+    if (drive_moving || levels_seen_ == object_swept_levels_) return;
+    object_pair_ = 0;
+    object_sweep_levels_ = levels_seen_;
+    object_best_sse_ = kInfinity;
+    object_best_ = ObjectEstimate{};
+  }
+  if (levels_seen_ != object_sweep_levels_) {
+    object_pair_ = -1;
+    return;
+  }
+  fit_object_pair(t, object_pair_, levels_seen_, level_angle_, &object_best_sse_, &object_best_);
+  if (++object_pair_ + 1 >= t.column_count) {
+    if (object_best_.levels > 0) out_.object = object_best_;
+    object_swept_levels_ = object_sweep_levels_;
+    object_pair_ = -1;
+  }
+}
+
+ObjectEstimate combine_object_estimates(const ObjectEstimate* estimates, int count) {
+  ObjectEstimate out;
+  float sum_w = 0.0f, sum_wc = 0.0f;
+  for (int i = 0; i < count; ++i) {
+    const ObjectEstimate& e = estimates[i];
+    if (e.levels == 0) continue;
+    // A zero standard error (a perfect line) weighs as one of 1e-6 mm/N.
+    const float sigma = e.sigma_mm_per_n > 1e-6f ? e.sigma_mm_per_n : 1e-6f;
+    const float w = 1.0f / (sigma * sigma);
+    sum_w += w;
+    sum_wc += w * e.compliance_mm_per_n;
+    out.levels = out.levels == 0 || e.levels < out.levels ? e.levels : out.levels;
+  }
+  if (!(sum_w > 0.0f)) return ObjectEstimate{};
+  out.compliance_mm_per_n = sum_wc / sum_w;
+  out.sigma_mm_per_n = 1.0f / std::sqrt(sum_w);
+  return out;
+}
+
+float object_stiffness_n_per_mm(const ObjectEstimate& e) {
+  if (e.levels == 0) return 0.0f;
+  const float floor = e.sigma_mm_per_n * 2.0f > 1e-4f ? e.sigma_mm_per_n * 2.0f : 1e-4f;
+  return e.compliance_mm_per_n > floor ? 1.0f / e.compliance_mm_per_n : 0.0f;
 }
 
 namespace {
@@ -563,9 +716,9 @@ void FingerSensing::estimate_model(const SensingTables& t) {
       if (sum[i][0] == 0 && sum[i][1] == 0 && sum[i][2] == 0) continue;
       const int a = lp.below - 1 - i;
       const float* w = lp.weights(t, a);
-      total_force += kForceScale * (w[0] * static_cast<float>(sum[i][0]) +
-                                    w[1] * static_cast<float>(sum[i][1]) +
-                                    w[2] * static_cast<float>(sum[i][2]));
+      total_force += kForceScale *
+                     (w[0] * static_cast<float>(sum[i][0]) + w[1] * static_cast<float>(sum[i][1]) +
+                      w[2] * static_cast<float>(sum[i][2]));
     }
     force = total_force / static_cast<float>(t.column_count);
     // Column 0 (u = 0) sets the flag; the prior column the position.
@@ -753,6 +906,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   }
   smooth(t, derived, angle, counts);
   record_levels(t, angle);
+  if (object_turn_) step_object_fit(t, drive.moving());
   out_.rope_counts = static_cast<float>(t.rope_sign) * smoothed_;
   out_.turn_since_contact_rad = angle - contact_angle_;
   // Moment c: the drive has held still long enough for the signal to settle.
@@ -772,6 +926,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
       out_.moment = GraspMoment::kApproach;
       out_.model = ContactEstimate{};
       out_.paper = ContactEstimate{};
+      out_.object = ObjectEstimate{};
       inside_ = 0;
     }
   } else {
@@ -784,6 +939,7 @@ void GripperSensing::reset() {
   drive_.reset();
   for (FingerSensing& f : fingers_) f.reset();
   derived_for_ = nullptr;
+  object_turn_ = 0;
 }
 
 void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps,
@@ -793,8 +949,13 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
     derived_for_ = &tables;
   }
   drive_.update(tables, microsteps);
-  for (int i = 0; i < kFingerCount; ++i)
+  // The fingers take turns at the object fit's sweep (one pair per turn):
+  // three sweeping in one tick would triple its cost (docs/sensing.md §7).
+  object_turn_ = static_cast<std::uint8_t>(object_turn_ + 1 < kFingerCount ? object_turn_ + 1 : 0);
+  for (int i = 0; i < kFingerCount; ++i) {
+    fingers_[i].object_turn_ = i == object_turn_;
     fingers_[i].update(tables, derived_, drive_, adc_codes[i], time_us);
+  }
 }
 
 }  // namespace ropegrip::sensing

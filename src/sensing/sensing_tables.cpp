@@ -47,6 +47,8 @@ void visit_fields(Tables& t, Visitor& v) {
   for (auto& l : t.level_counts) v(l);
   for (auto& s : t.column_s_mm) v(s);
   for (auto& n : t.column_levels) v(n);
+  for (auto& l : t.column_lever_mm) v(l);
+  for (auto& l : t.column_lever_mm_per_n) v(l);
   for (auto& row : t.rotation)
     for (auto& x : row) v(x);
   for (auto& row : t.force)
@@ -168,6 +170,11 @@ TablesCheck check_tables(const SensingTables& t) {
         (j > 0 && !(t.column_s_mm[j] > t.column_s_mm[j - 1])))
       return bad("column_s_mm", j);
     if (t.column_levels[j] > t.level_count) return bad("column_levels", j);
+    // 0: not tabulated (no object estimate there).
+    if (t.column_lever_mm[j] != 0.0f && !finite_in(t.column_lever_mm[j], 1.0f, 1000.0f))
+      return bad("column_lever_mm", j);
+    if (!finite_in(t.column_lever_mm_per_n[j], -100.0f, 100.0f))
+      return bad("column_lever_mm_per_n", j);
     for (int k = 0; k < t.column_levels[j]; ++k) {
       // Along a column the finger turns further and pushes harder.
       if (k > 0 && !(t.rotation[j][k] > t.rotation[j][k - 1])) return bad("rotation", j);

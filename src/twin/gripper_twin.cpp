@@ -246,6 +246,13 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
     if (!f.at_rest) f.clearance_bound_mm = -1.0;
     out.in_contact = contact.in_contact;
     out.object_give_mm = f.give_mm;
+    out.force_lever_mm = 0.0;
+    if (contact.in_contact && contact.force_n > 0.0) {
+      // Finger frame, origin at the pivot: |c × d| for the centre c and the
+      // force's unit direction d.
+      const Eigen::Vector2d d = contact.force_on_finger_n / contact.force_n;
+      out.force_lever_mm = std::fabs(final_centre.x() * d.y() - final_centre.y() * d.x());
+    }
     out.true_force_n = contact.force_n;
     out.true_position_s_mm = contact.in_contact ? contact.position_s_mm : 0.0;
     out.rope_change_mm = model::rope_length_mm(f.rope, f.mesh, f.data.q) - f.rest_rope_mm;

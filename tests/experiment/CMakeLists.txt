@@ -1,1 +1,3 @@
 ropegrip_test(experiment_test SOURCES experiment_test.cpp DEPS ropegrip_experiment)
+ropegrip_test(experiment_object_stiffness_test SOURCES object_stiffness_test.cpp
+  DEPS ropegrip_experiment ropegrip_sensing_offline)

@@ -33,6 +33,7 @@ struct EstimateSample {
   bool contact = false;
   sensing::ContactEstimate paper;
   sensing::ContactEstimate model;
+  sensing::ObjectEstimate object;
 };
 
 using GraspEstimates = std::vector<std::array<EstimateSample, twin::kFingerCount>>;

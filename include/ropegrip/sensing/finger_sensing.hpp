@@ -35,6 +35,25 @@ struct ContactEstimate {
   std::uint8_t flags = kFlagNone;
 };
 
+// The object's own give under the finger (docs/sensing.md §7): what the
+// finger turned beyond what a rigid object at the fitted location needs for
+// the same rope levels, per newton, along the contact normal.
+struct ObjectEstimate {
+  std::uint8_t levels = 0;  // rope levels the fit used; 0: no estimate yet
+  float compliance_mm_per_n =
+      0.0f;                     // give per newton (≈ 0 for a rigid object; may be < 0 by noise)
+  float sigma_mm_per_n = 0.0f;  // its standard error
+};
+
+// Stiffness from a compliance estimate: 1 / compliance, or 0 (rigid, or
+// stiffer than the estimate can resolve) when the compliance is not clearly
+// above zero (less than twice its standard error or 1e-4 mm/N).
+float object_stiffness_n_per_mm(const ObjectEstimate& e);
+
+// One object under several fingers: the inverse-variance weighted mean of
+// the estimates that have one (levels > 0); levels is their smallest.
+ObjectEstimate combine_object_estimates(const ObjectEstimate* estimates, int count);
+
 struct FingerReadout {
   GraspMoment moment = GraspMoment::kInitial;
   bool contact = false;
@@ -44,6 +63,7 @@ struct FingerReadout {
   std::uint32_t complete_time_us = 0;  // moment c (0 until reached)
   ContactEstimate paper;
   ContactEstimate model;
+  ObjectEstimate object;
 };
 
 // Microsteps → nominal finger angle, through the nominal backlash and the
@@ -94,11 +114,11 @@ class FingerSensing {
   // on the tick). GripperSensing keeps one for all fingers; a FingerSensing
   // used on its own derives them per update (same values, same results).
   struct Derived {
-    float wide_decay = 0.0f;    // 1 − 1/W
-    float narrow_decay = 0.0f;  // 1 − 1/(W/2)
-    float gate_counts = 0.0f;   // the glitch gate
-    float rope_mm_per_count = 0.0f;  // rope_sign / counts_per_rope_mm
-    float inv_spacing_mm = 0.0f;     // 1 / the paper's node spacing
+    float wide_decay = 0.0f;                     // 1 − 1/W
+    float narrow_decay = 0.0f;                   // 1 − 1/(W/2)
+    float gate_counts = 0.0f;                    // the glitch gate
+    float rope_mm_per_count = 0.0f;              // rope_sign / counts_per_rope_mm
+    float inv_spacing_mm = 0.0f;                 // 1 / the paper's node spacing
     float n_per_rope_mm[kMaxContactNodes] = {};  // 1 / c_L
     float k_tip_n_per_n[kMaxContactNodes] = {};  // k_i9 · |tip displacement per newton|
     void prepare(const SensingTables& t);
@@ -110,6 +130,7 @@ class FingerSensing {
   void smooth(const SensingTables& t, const Derived& d, float angle, float counts);
   void record_levels(const SensingTables& t, float angle);
   void fit_location(const SensingTables& t);
+  void step_object_fit(const SensingTables& t, bool drive_moving);
   void estimate_model(const SensingTables& t);
   void prepare_readout(const SensingTables& t, int below);
   void estimate_paper(const SensingTables& t, const Derived& d, float angle);
@@ -129,8 +150,8 @@ class FingerSensing {
   // Rope signal against finger angle: two local lines (windows W and W/2)
   // combined to cancel their curvature bias (docs/sensing.md §1).
   LineSmoother wide_, narrow_;
-  float smoothed_ = 0.0f;  // sign-corrected: positive when pressed
-  float slope_ = 0.0f;     // d(smoothed)/dφ, counts per rad (the wide line's slope)
+  float smoothed_ = 0.0f;      // sign-corrected: positive when pressed
+  float slope_ = 0.0f;         // d(smoothed)/dφ, counts per rad (the wide line's slope)
   float narrow_slope_ = 0.0f;  // the narrow line's slope, as of its last reading
   float contact_angle_ = 0.0f;
   float last_angle_ = 0.0f;
@@ -157,6 +178,13 @@ class FingerSensing {
   float readout_force_[3] = {};
   float readout_position_[3] = {};
   bool fitted_ = false;
+  // The object fit's sweep over the column pairs (docs/sensing.md §7).
+  bool object_turn_ = true;       // may step the object fit now (GripperSensing: fingers in turn)
+  std::int8_t object_pair_ = -1;  // next pair to fit; −1: no sweep running
+  std::uint8_t object_sweep_levels_ = 0;  // levels the running sweep is for
+  std::uint8_t object_swept_levels_ = 0;  // levels of the last finished sweep
+  float object_best_sse_ = 0.0f;
+  ObjectEstimate object_best_;
   std::uint8_t paper_node_ = 0;  // index into tables.nodes
   std::uint8_t outliers_ = 0;    // readings in a row rejected by the glitch gate
 };
@@ -176,6 +204,7 @@ class GripperSensing {
   // Derived from *derived_for_ (reset() forgets it: tables replaced in place).
   const SensingTables* derived_for_ = nullptr;
   FingerSensing::Derived derived_;
+  std::uint8_t object_turn_ = 0;  // the finger whose turn it is at the object fit
 };
 
 }  // namespace ropegrip::sensing

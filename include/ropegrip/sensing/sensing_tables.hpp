@@ -9,7 +9,7 @@
 
 namespace ropegrip::sensing {
 
-inline constexpr std::uint16_t kTablesFormatVersion = 1;
+inline constexpr std::uint16_t kTablesFormatVersion = 2;  // 2: column_lever_mm
 inline constexpr int kMaxContactNodes = 12;   // the contact flank's nodes (N+3 … 2N+2)
 inline constexpr int kMaxLinkagePoints = 48;  // finger angle against sleeve travel
 inline constexpr int kMaxColumns = 40;        // first-contact positions s₀ of the response table
@@ -66,7 +66,13 @@ struct SensingTables {
   std::int8_t rope_sign = 0;  // sign of Δcounts when the finger is pressed
   float level_counts[kMaxLevels] = {};
   float column_s_mm[kMaxColumns] = {};
-  std::uint8_t column_levels[kMaxColumns] = {};         // levels the column reaches
+  std::uint8_t column_levels[kMaxColumns] = {};  // levels the column reaches
+  // Distance from the pivot to the line of the contact force, the object's
+  // approach per radian of finger turn (docs/sensing.md §7): at first touch
+  // (the contact normal at s₀), growing by lever_mm_per_n per newton as the
+  // flank wraps the object. 0: not tabulated (no object estimate there).
+  float column_lever_mm[kMaxColumns] = {};
+  float column_lever_mm_per_n[kMaxColumns] = {};
   std::int16_t rotation[kMaxColumns][kMaxLevels] = {};  // Δφ since contact, kRotationScale rad
   std::int16_t force[kMaxColumns][kMaxLevels] = {};     // kForceScale N
   std::int16_t position[kMaxColumns][kMaxLevels] = {};  // contact s now, kPositionScale mm

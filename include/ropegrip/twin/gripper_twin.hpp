@@ -49,6 +49,9 @@ struct FingerSample {
   double reference_force_n = 0.0;   // the object's force sensor (measured, noisy)
   bool in_contact = false;
   double object_give_mm = 0.0;  // truth: compliant object's give under this finger (F/k)
+  // Truth: distance from the pivot to the line of the contact force (through
+  // the object's centre): the object's approach per radian of finger turn.
+  double force_lever_mm = 0.0;
   int newton_iterations = 0;
 };
 

@@ -25,6 +25,7 @@ struct ResponseSample {
   double counts = 0.0;  // rope change in ADC counts, unquantised
   double force_n = 0.0;
   double position_s_mm = 0.0;
+  double lever_mm = 0.0;  // pivot to the contact force's line
   bool in_contact = false;
 };
 
@@ -76,7 +77,8 @@ ColumnRun run_column(const model::GripperConfig& nominal, double diameter_mm, do
     }
     const twin::FingerSample& f = s->fingers[0];
     run.samples.push_back(ResponseSample{f.angle_rad, counts_per_mm * f.rope_change_mm,
-                                         f.true_force_n, f.true_position_s_mm, f.in_contact});
+                                         f.true_force_n, f.true_position_s_mm, f.force_lever_mm,
+                                         f.in_contact});
     if (f.true_force_n >= max_force_n) break;
     // Fine steps near first contact, where the location is decided.
     microsteps += f.true_force_n < 1.0 ? 2 : 6;
@@ -98,6 +100,8 @@ bool crossing(const std::vector<ResponseSample>& samples, size_t first, int sign
     const double u = m1 > m0 ? std::clamp((level - m0) / (m1 - m0), 0.0, 1.0) : 1.0;
     out->angle_rad = a.angle_rad + u * (b.angle_rad - a.angle_rad);
     out->force_n = a.force_n + u * (b.force_n - a.force_n);
+    const double la = a.in_contact ? a.lever_mm : b.lever_mm;
+    out->lever_mm = la + u * (b.lever_mm - la);
     const double pa = a.in_contact ? a.position_s_mm : b.position_s_mm;
     out->position_s_mm = pa + u * (b.position_s_mm - pa);
     *at = i;
@@ -289,17 +293,30 @@ SensingTables build_sensing_tables(const model::GripperConfig& config,
   for (size_t j = 0; j < runs.size(); ++j) {
     const ColumnRun& r = runs[j];
     t.column_s_mm[j] = static_cast<float>(r.s_mm);
+    {
+      // The contact point on the outer surface and its normal, finger frame
+      // (origin at the pivot): a turn dψ brings the object dψ·|P × n| closer.
+      const Eigen::Vector2d n = g.contact_inward_normal;
+      const Eigen::Vector2d p =
+          g.contact_point_mm(r.s_mm) - 0.5 * config.finger.flank_thickness_mm * n;
+      t.column_lever_mm[j] = static_cast<float>(std::fabs(p.x() * n.y() - p.y() * n.x()));
+    }
     size_t contact = 0;
     while (contact < r.samples.size() && !r.samples[contact].in_contact) ++contact;
     const double contact_angle = r.samples[contact > 0 ? contact - 1 : 0].angle_rad;
     size_t at = contact;
     int k = 0;
     double last_force = 0.0;
+    // The force's lever grows as the flank wraps the object: a straight line
+    // in the force through the lever at first touch, fitted to the levels.
+    double sum_fl = 0.0, sum_ff = 0.0;
     for (; k < options.levels; ++k) {
       ResponseSample c;
       if (!crossing(r.samples, at, sign, t.level_counts[k], &at, &c)) break;
       if (k > 0 && !(c.force_n > last_force)) break;  // non-monotone: the column ends
       last_force = c.force_n;
+      sum_fl += c.force_n * (c.lever_mm - t.column_lever_mm[j]);
+      sum_ff += c.force_n * c.force_n;
       t.rotation[j][k] =
           to_fixed(c.angle_rad - contact_angle, kRotationScale, "rotation (rad)", j, k);
       t.force[j][k] = to_fixed(c.force_n, kForceScale, "force (N)", j, k);
@@ -307,6 +324,7 @@ SensingTables build_sensing_tables(const model::GripperConfig& config,
       if (k > 0 && t.rotation[j][k] <= t.rotation[j][k - 1]) break;
     }
     t.column_levels[j] = static_cast<std::uint8_t>(k);
+    t.column_lever_mm_per_n[j] = sum_ff > 0.0 ? static_cast<float>(sum_fl / sum_ff) : 0.0f;
   }
   const TablesCheck check = check_tables(t);
   if (check.status != TablesStatus::kOk) {
@@ -431,6 +449,8 @@ std::string tables_initializer(const SensingTables& t) {
   w.array(t.level_counts);
   w.array(t.column_s_mm);
   w.array(t.column_levels);
+  w.array(t.column_lever_mm);
+  w.array(t.column_lever_mm_per_n);
   w.array(t.rotation);
   w.array(t.force);
   w.array(t.position);
