@@ -67,6 +67,8 @@ void visit(Telemetry& m, V& v) {
     v(f.force_n);
     v(f.confidence);
     v(f.flags);
+    v(f.object_compliance_mm_per_n);
+    v(f.object_sigma_mm_per_n);
   }
 }
 template <class V>
@@ -172,7 +174,9 @@ Status check(const TableCommit& m) {
 Status check(const Telemetry& m) {
   if (to_bits(m.state) > to_bits(GripperState::kHoming)) return Status::kBadValue;
   for (const FingerTelemetry& f : m.fingers) {
-    if (f.contact > 1 || !finite(f.position_mm) || !finite(f.force_n) || !finite(f.confidence))
+    if (f.contact > 1 || !finite(f.position_mm) || !finite(f.force_n) || !finite(f.confidence) ||
+        !finite(f.object_compliance_mm_per_n) || !finite(f.object_sigma_mm_per_n) ||
+        f.object_sigma_mm_per_n < 0.0f)
       return Status::kBadValue;
   }
   return Status::kOk;

@@ -30,7 +30,7 @@ Bytes good_frame(std::uint16_t sequence) {
 
 // A telemetry-sized body with zeros and runs, so COBS has blocks to get wrong.
 Bytes telemetry_like_body() {
-  Bytes body(63);
+  Bytes body(87);  // the telemetry body's size (docs/protocol.md §4)
   for (std::size_t i = 0; i < body.size(); ++i)
     body[i] = static_cast<std::uint8_t>(i % 7 == 0 ? 0 : 3 * i + 1);
   return body;

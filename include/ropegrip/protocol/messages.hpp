@@ -26,6 +26,7 @@ inline constexpr std::uint32_t kCapabilityHil = 1u << 3;  // speaks the hil_* pa
 inline constexpr std::uint8_t kFingerFlagSensorFault = 1u << 0;  // code out of range or stuck
 inline constexpr std::uint8_t kFingerFlagPaperMethod = 1u << 1;  // estimate from the paper's method
 inline constexpr std::uint8_t kFingerFlagComplete = 1u << 2;     // grasp completion seen
+inline constexpr std::uint8_t kFingerFlagObject = 1u << 3;       // object compliance estimated
 
 // Both directions, first frame after the link opens: the peer's protocol
 // version, firmware build and what it supports.
@@ -117,6 +118,10 @@ struct FingerTelemetry {
   float force_n = 0.0f;
   float confidence = 0.0f;  // 0 … 1
   std::uint8_t flags = 0;   // kFingerFlag*
+  // The object's give per newton under this finger and its standard error
+  // (docs/sensing.md §7); valid with kFingerFlagObject, else 0.
+  float object_compliance_mm_per_n = 0.0f;
+  float object_sigma_mm_per_n = 0.0f;
 };
 
 struct Telemetry {

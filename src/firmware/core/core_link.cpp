@@ -272,6 +272,11 @@ bool CoreLink::after_tick(std::uint32_t now_us) {
     f.force_n = r.contact ? r.model.force_n : 0.0f;
     f.confidence = r.contact ? r.model.confidence : 0.0f;
     if (r.moment == sensing::GraspMoment::kComplete) f.flags |= p::kFingerFlagComplete;
+    if (r.contact && r.object.levels > 0) {
+      f.flags |= p::kFingerFlagObject;
+      f.object_compliance_mm_per_n = r.object.compliance_mm_per_n;
+      f.object_sigma_mm_per_n = r.object.sigma_mm_per_n;
+    }
     if (core_.state() == State::kFault &&
         (core_.fault() == FaultCode::kAdcOutOfRange || core_.fault() == FaultCode::kSensorStuck))
       f.flags |= p::kFingerFlagSensorFault;

@@ -269,6 +269,11 @@ QWidget* MainWindow::build_connect_panel() {
   version_label_ = new QLabel(QStringLiteral("–"));
   version_label_->setWordWrap(true);
   form->addRow(QStringLiteral("Firmware"), version_label_);
+  object_label_ = new QLabel(QStringLiteral("–"));
+  object_label_->setToolTip(
+      QStringLiteral("the object's contact stiffness, from the fingers' estimates once the grasp "
+                     "holds still (docs/sensing.md §7)"));
+  form->addRow(QStringLiteral("Object"), object_label_);
 
   connect(port_combo_, &QComboBox::currentIndexChanged, this, [this] {
     const bool virt = port_combo_->currentData().toString() == kVirtualEntry;
@@ -967,6 +972,13 @@ void MainWindow::update_status() {
                               ? QStringLiteral("● REC %1 rows").arg(recorder_.rows())
                               : QStringLiteral("not recording"));
   status_record_->setStyleSheet(recorder_.is_open() ? QStringLiteral("color: #c62828") : QString());
+  object_label_->setText(
+      model_.empty() ? QStringLiteral("–")
+                     : QString::fromStdString(model::describe_object(model_.samples().back())));
+}
+
+QString MainWindow::object_text() const {
+  return object_label_->text();
 }
 
 QString MainWindow::status_text() const {

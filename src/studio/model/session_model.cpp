@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+
+#include "ropegrip/sensing/finger_sensing.hpp"
 
 namespace ropegrip::studio::model {
 namespace p = ropegrip::protocol;
@@ -147,6 +150,8 @@ void SessionModel::add_telemetry(const p::Telemetry& telemetry, std::uint16_t se
     f.adc_code = in.adc_code;
     f.contact = in.contact;
     f.flags = in.flags;
+    f.object_compliance_mm_per_n = in.object_compliance_mm_per_n;
+    f.object_sigma_mm_per_n = in.object_sigma_mm_per_n;
     sum += in.contact ? in.force_n : 0.0;
   }
   s.average_n = sum / kFingerCount;
@@ -224,6 +229,34 @@ std::size_t SessionModel::memory_bytes() const {
   std::size_t bytes = sizeof(*this) + samples_.size() * sizeof(Sample);
   for (const LogEntry& e : log_) bytes += sizeof(LogEntry) + e.text.capacity();
   return bytes;
+}
+
+std::string describe_object(const Sample& sample) {
+  sensing::ObjectEstimate per_finger[kFingerCount];
+  int n = 0;
+  for (const FingerSample& f : sample.fingers) {
+    if (!f.contact || !(f.flags & p::kFingerFlagObject)) continue;
+    per_finger[n++] =
+        sensing::ObjectEstimate{1, f.object_compliance_mm_per_n, f.object_sigma_mm_per_n};
+  }
+  const sensing::ObjectEstimate e = sensing::combine_object_estimates(per_finger, n);
+  if (e.levels == 0) return "–";
+  const float k = sensing::object_stiffness_n_per_mm(e);
+  char text[96];
+  if (k > 0.0f) {
+    std::snprintf(text, sizeof text, "%.2f N/mm ± %.0f %%", static_cast<double>(k),
+                  100.0 * static_cast<double>(e.sigma_mm_per_n / e.compliance_mm_per_n));
+  } else {
+    // Not told from rigid: at most C + 2σ of give per newton.
+    const float bound = e.compliance_mm_per_n + 2.0f * e.sigma_mm_per_n;
+    if (bound > 0.0f) {
+      std::snprintf(text, sizeof text, "rigid (stiffer than %.0f N/mm)",
+                    static_cast<double>(1.0f / bound));
+    } else {
+      std::snprintf(text, sizeof text, "rigid");
+    }
+  }
+  return text;
 }
 
 }  // namespace ropegrip::studio::model

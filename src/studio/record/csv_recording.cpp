@@ -22,14 +22,14 @@ enum Column : int {
   kTimeUs,
   kState,
   kMicrosteps,
-  kFingerBase,                              // 7 per finger
-  kTruthBase = kFingerBase + 7 * kFingers,  // 4 per finger
+  kFingerBase,                              // 9 per finger
+  kTruthBase = kFingerBase + 9 * kFingers,  // 4 per finger
   kEventKind = kTruthBase + 4 * kFingers,
   kEventFinger,
   kEventCode,
   kColumnCount,
 };
-constexpr int kFingerColumns = 7;
+constexpr int kFingerColumns = 9;
 constexpr int kTruthColumns = 4;
 
 std::vector<std::string> make_columns() {
@@ -37,8 +37,8 @@ std::vector<std::string> make_columns() {
                                 "time_us",     "state", "microsteps"};
   for (int k = 0; k < kFingers; ++k) {
     const std::string f = "f" + std::to_string(k) + "_";
-    for (const char* n :
-         {"adc_code", "contact", "node", "position_mm", "force_n", "confidence", "flags"})
+    for (const char* n : {"adc_code", "contact", "node", "position_mm", "force_n", "confidence",
+                          "flags", "object_compliance_mm_per_n", "object_sigma_mm_per_n"})
       c.push_back(f + n);
   }
   for (int k = 0; k < kFingers; ++k) {
@@ -157,6 +157,10 @@ void CsvRecorder::write_telemetry(double host_time_s, std::uint16_t sequence,
     put_float(row, f.confidence);
     row += ',';
     put_int(row, static_cast<unsigned>(f.flags));
+    row += ',';
+    put_float(row, f.object_compliance_mm_per_n);
+    row += ',';
+    put_float(row, f.object_sigma_mm_per_n);
   }
   pad_to(row, kTruthBase, kColumnCount);
   out_ << row << '\n';
@@ -381,6 +385,8 @@ bool RecordingReader::next(RecordedFrame* out) {
       fi.force_n = row.real(c + 4);
       fi.confidence = row.real(c + 5);
       fi.flags = static_cast<std::uint8_t>(row.integer(c + 6, 0, 0xFF));
+      fi.object_compliance_mm_per_n = row.real(c + 7);
+      fi.object_sigma_mm_per_n = row.real(c + 8);
     }
     check = p::check_message(t);
   } else if (kind == "plant_truth") {

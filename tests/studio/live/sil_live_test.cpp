@@ -115,6 +115,11 @@ TEST(SilLive, GraspAtFullRateWithNoLostFrameRecordedAndPlotted) {
       << w.log_text().toStdString();
   ASSERT_EQ(last_state(w.model()), p::GripperState::kHolding) << w.log_text().toStdString();
   QTest::qWait(200);  // some holding
+  // Holding still, the fingers estimate the object (docs/sensing.md §7):
+  // the studio shows it (a rigid object here).
+  EXPECT_TRUE(
+      QTest::qWaitFor([&] { return w.object_text().startsWith(QStringLiteral("rigid")); }, 10000))
+      << w.object_text().toStdString();
   w.stop_recording();
   const model::SessionModel live = w.model();  // a copy, as recorded
   const link::LinkCounters counters = w.client().reader().counters();

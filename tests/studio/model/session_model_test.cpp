@@ -123,5 +123,40 @@ TEST(SessionModel, BoundsMemoryToTheWindow) {
   EXPECT_EQ(m.counters().telemetry, 0u);
 }
 
+TEST(SessionModel, DescribesTheObjectFromTheFingersEstimates) {
+  SessionModel m;
+  p::Telemetry t = synthetic_telemetry(150);
+  for (p::FingerTelemetry& f : t.fingers) {
+    f.contact = 1;
+    f.flags = 0;
+  }
+  m.add_telemetry(t);
+  EXPECT_EQ(describe_object(m.samples().back()), "–");  // none estimated yet
+  // 0.2 mm/N (5 N/mm) on two fingers, the third without an estimate.
+  for (int i = 0; i < 2; ++i) {
+    t.fingers[static_cast<std::size_t>(i)].flags = p::kFingerFlagObject;
+    t.fingers[static_cast<std::size_t>(i)].object_compliance_mm_per_n = 0.2f;
+    t.fingers[static_cast<std::size_t>(i)].object_sigma_mm_per_n = 0.02f;
+  }
+  t.time_us += 1000;
+  m.add_telemetry(t);
+  EXPECT_EQ(m.samples().back().fingers[0].object_compliance_mm_per_n, 0.2f);
+  EXPECT_EQ(describe_object(m.samples().back()), "5.00 N/mm ± 7 %");
+  // Rigid: a compliance within its noise of zero.
+  for (int i = 0; i < 2; ++i) {
+    t.fingers[static_cast<std::size_t>(i)].object_compliance_mm_per_n = 0.001f;
+    t.fingers[static_cast<std::size_t>(i)].object_sigma_mm_per_n = 0.004f;
+  }
+  t.time_us += 1000;
+  m.add_telemetry(t);
+  EXPECT_EQ(describe_object(m.samples().back()), "rigid (stiffer than 150 N/mm)");
+  // A finger out of contact does not count.
+  t.fingers[0].contact = 0;
+  t.fingers[1].contact = 0;
+  t.time_us += 1000;
+  m.add_telemetry(t);
+  EXPECT_EQ(describe_object(m.samples().back()), "–");
+}
+
 }  // namespace
 }  // namespace ropegrip::studio::model

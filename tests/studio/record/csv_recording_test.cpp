@@ -195,7 +195,7 @@ TEST(CsvRecording, RefusesBadFilesNamingTheFieldAndValue) {
   expect_refused(corrupt("kind", 10, replace_cell(row, column("kind"), "telemtry")),
                  ":10: column kind = 'telemtry': expected telemetry, plant_truth or event");
   expect_refused(corrupt("short", 10, "0.0,telemetry,1"),
-                 ":10: the row has 3 columns; expected 42");
+                 ":10: the row has 3 columns; expected 48");
   expect_refused(corrupt("seq", 10, replace_cell(row, column("sequence"), "-1")),
                  ":10: column sequence = '-1': expected an integer 0 … 65535");
 

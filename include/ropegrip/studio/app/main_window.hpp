@@ -85,6 +85,7 @@ class MainWindow : public QMainWindow {
   QImage screenshot();
 
   QString status_text() const;  // what the status bar shows, for tests
+  QString object_text() const;  // the object's stiffness as shown (as of the last status update)
   QString log_text() const;
   void set_config_description(const QString& text) { config_description_ = text; }
   // No modal message boxes (tests, --screenshot): errors go to the log only.
@@ -149,6 +150,7 @@ class MainWindow : public QMainWindow {
   QWidget* sil_group_ = nullptr;
   QPushButton* connect_button_ = nullptr;
   QLabel* link_label_ = nullptr;
+  QLabel* object_label_ = nullptr;
   QLabel* version_label_ = nullptr;
   QRadioButton* mode_force_ = nullptr;
   QRadioButton* mode_steps_ = nullptr;

@@ -41,6 +41,9 @@ struct FingerSample {
   std::uint16_t adc_code = 0;
   std::uint8_t contact = 0;
   std::uint8_t flags = 0;
+  // The object's give per newton and its standard error (flags bit 3).
+  float object_compliance_mm_per_n = 0.0f;
+  float object_sigma_mm_per_n = 0.0f;
   // From plant_truth (NaN without one).
   float reference_force_n = std::numeric_limits<float>::quiet_NaN();
   float true_force_n = std::numeric_limits<float>::quiet_NaN();
@@ -81,6 +84,11 @@ struct ModelCounters {
 };
 
 std::string describe_event(const protocol::Event& event);
+
+// The object's stiffness as the fingers in contact estimate it (their
+// compliances combined, docs/sensing.md §7): "5.12 N/mm ± 4 %", "rigid
+// (stiffer than 180 N/mm)", or "–" while no finger has an estimate.
+std::string describe_object(const Sample& sample);
 
 class SessionModel {
  public:

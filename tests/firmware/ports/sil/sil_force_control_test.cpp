@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "ropegrip/firmware/core/gripper_core.hpp"
+#include "ropegrip/sensing/finger_sensing.hpp"
 #include "sil_process.hpp"
 
 namespace ropegrip::firmware::sil {
@@ -94,6 +95,50 @@ TEST(SilForceControl, GraspsSettleWithinThreePercentWithAtMostFivePercentOversho
       EXPECT_LE(overshoot, 0.05) << diameter << " mm, " << target << " N";
     }
   }
+}
+
+// Issue 8 item 3 over the wire: the telemetry carries each finger's object
+// compliance once the grasp holds (docs/sensing.md §7).
+TEST(SilObjectStiffness, TheTelemetryCarriesTheObjectsStiffnessOnceTheGraspHolds) {
+  SilProcess sil({"--pty", "--fast", "--telemetry-every", "1", "--diameter-mm", "90",
+                  "--contact-node", "13", "--seed", "3", "--object-stiffness-n-per-mm", "5",
+                  "--start-closed-microsteps", "0"});
+  sil.connect();
+  sil.send(p::Hello{});
+  p::Telemetry t;
+  ASSERT_TRUE(sil.receive([&](const p::Frame& f) {
+    return p::decode_message(f, &t) == p::Status::kOk && t.state == p::GripperState::kIdle;
+  }));
+  p::StartGrasp start;
+  start.mode = p::GraspMode::kToForceLimit;
+  start.force_limit_n = 10.0f;
+  sil.send(start);
+  int holding_ticks = 0;
+  bool estimate_while_closing = false;
+  ASSERT_TRUE(sil.receive(
+      [&](const p::Frame& f) {
+        if (p::decode_message(f, &t) != p::Status::kOk) return false;
+        for (const p::FingerTelemetry& fi : t.fingers)
+          if (t.state != p::GripperState::kHolding && (fi.flags & p::kFingerFlagObject))
+            estimate_while_closing = true;
+        // Three fingers in turn, 39 column pairs each: ~120 ticks.
+        return t.state == p::GripperState::kHolding && ++holding_ticks >= 300;
+      },
+      120000));
+  EXPECT_FALSE(estimate_while_closing);  // the fit runs while the drive is still
+  sensing::ObjectEstimate e[3];
+  for (int i = 0; i < 3; ++i) {
+    const p::FingerTelemetry& fi = t.fingers[static_cast<std::size_t>(i)];
+    ASSERT_TRUE(fi.contact) << "finger " << i;
+    ASSERT_TRUE(fi.flags & p::kFingerFlagObject) << "finger " << i;
+    e[i] = sensing::ObjectEstimate{1, fi.object_compliance_mm_per_n, fi.object_sigma_mm_per_n};
+    std::printf("finger %d: %.4f +- %.4f mm/N\n", i + 1,
+                static_cast<double>(e[i].compliance_mm_per_n),
+                static_cast<double>(e[i].sigma_mm_per_n));
+  }
+  const float k = sensing::object_stiffness_n_per_mm(sensing::combine_object_estimates(e, 3));
+  std::printf("object: %.3f N/mm (true 5)\n", static_cast<double>(k));
+  EXPECT_NEAR(k, 5.0, 0.5);
 }
 
 }  // namespace
