@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -74,7 +75,16 @@ long whole_microsteps(const Where& w, const std::string& text) {
 
 }  // namespace
 
-RecordedGrasp read_grasp_csv(const std::string& path) {
+namespace {
+std::array<double, twin::kFingerCount> no_reference() {
+  std::array<double, twin::kFingerCount> r;
+  r.fill(std::numeric_limits<double>::quiet_NaN());
+  return r;
+}
+}  // namespace
+
+RecordedGrasp read_grasp_csv(const std::string& path, Reference reference) {
+  const bool optional = reference == Reference::kOptional;
   std::ifstream in(path);
   if (!in) throw std::invalid_argument(path + ": cannot read the file");
   RecordedGrasp g;
@@ -109,7 +119,8 @@ RecordedGrasp read_grasp_csv(const std::string& path) {
         // The studio numbers fingers from 0 and puts the truth under t0_ … t2_.
         const std::string k = std::to_string(studio ? i : i + 1);
         col_adc[f] = find_column(header, "f" + k + "_adc_code", w);
-        col_ref[f] = find_column(header, (studio ? "t" : "f") + k + "_reference_force_n", w);
+        const std::string ref = (studio ? "t" : "f") + k + "_reference_force_n";
+        col_ref[f] = optional && !has_column(header, ref) ? -1 : find_column(header, ref, w);
       }
       continue;
     }
@@ -126,9 +137,15 @@ RecordedGrasp read_grasp_csv(const std::string& path) {
       if (kind == "telemetry") {
         ++telemetry_rows;
         const double t_us = number(w, "time_us", cell(col_time));
-        if (pending && g.run.samples.empty()) break;  // no reference at all: said below
-        if (pending)
+        if (pending && optional) {
+          // No plant_truth (a real board): the telemetry alone.
+          g.run.samples.push_back(sample);
+          g.reference_force_n.push_back(no_reference());
+        } else if (pending && g.run.samples.empty()) {
+          break;  // no reference at all: said below
+        } else if (pending) {
           fail(w, "kind", "the telemetry before this row has no plant_truth (a lost frame?)");
+        }
         sample = twin::TwinSample{};
         sample.time_s = 1e-6 * t_us;
         if (!(sample.time_s > last_time)) fail(w, "time_us", "time does not increase");
@@ -154,7 +171,9 @@ RecordedGrasp read_grasp_csv(const std::string& path) {
         std::array<double, twin::kFingerCount> ref{};
         for (int i = 0; i < twin::kFingerCount; ++i) {
           const auto f = static_cast<std::size_t>(i);
-          ref[f] = number(w, "t" + std::to_string(i) + "_reference_force_n", cell(col_ref[f]));
+          ref[f] = col_ref[f] < 0 ? std::numeric_limits<double>::quiet_NaN()
+                                  : number(w, "t" + std::to_string(i) + "_reference_force_n",
+                                           cell(col_ref[f]));
         }
         g.run.samples.push_back(sample);
         g.reference_force_n.push_back(ref);
@@ -172,13 +191,18 @@ RecordedGrasp read_grasp_csv(const std::string& path) {
       const auto f = static_cast<std::size_t>(i);
       const std::string name = "f" + std::to_string(i + 1) + "_";
       s.fingers[f].adc_code = adc_code(w, name + "adc_code", cell(col_adc[f]));
-      ref[f] = number(w, name + "reference_force_n", cell(col_ref[f]));
+      ref[f] = col_ref[f] < 0 ? std::numeric_limits<double>::quiet_NaN()
+                              : number(w, name + "reference_force_n", cell(col_ref[f]));
     }
     g.run.samples.push_back(s);
     g.reference_force_n.push_back(ref);
   }
   if (header.empty()) throw std::invalid_argument(path + ": empty file, no header");
-  if (studio && telemetry_rows > 0 && g.run.samples.empty()) {
+  if (optional && pending) {
+    g.run.samples.push_back(sample);
+    g.reference_force_n.push_back(no_reference());
+  }
+  if (!optional && studio && telemetry_rows > 0 && g.run.samples.empty()) {
     throw std::invalid_argument(path +
                                 ": telemetry but no plant_truth rows, so no reference force (a "
                                 "real board's recording needs the object's force sensor logged "
@@ -307,15 +331,139 @@ ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<Rec
   return fit;
 }
 
+namespace {
+
+bool has_reference(const std::vector<RecordedGrasp>& grasps) {
+  for (const RecordedGrasp& g : grasps) {
+    if (g.reference_force_n.size() != g.run.samples.size()) return false;
+    for (const auto& r : g.reference_force_n)
+      for (double v : r)
+        if (!std::isfinite(v)) return false;
+  }
+  return true;
+}
+
+// Every finger's last object estimate while in contact, per grasp.
+std::vector<sensing::ObjectEstimate> object_estimates(const sensing::SensingTables& tables,
+                                                      const std::vector<RecordedGrasp>& grasps) {
+  std::vector<sensing::ObjectEstimate> out;
+  for (const RecordedGrasp& g : grasps) {
+    const experiment::GraspEstimates est = experiment::estimate_grasp(tables, g.run);
+    for (int i = 0; i < twin::kFingerCount; ++i) {
+      const auto f = static_cast<std::size_t>(i);
+      for (std::size_t k = est.size(); k-- > 0;) {
+        if (est[k][f].contact && est[k][f].object.levels > 0) {
+          out.push_back(est[k][f].object);
+          break;
+        }
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+ModulusFit fit_modulus_known_stiffness(const model::GripperConfig& config,
+                                       const std::vector<RecordedGrasp>& grasps,
+                                       double object_stiffness_n_per_mm, int threads,
+                                       sensing::TableOptions table_options) {
+  if (!(object_stiffness_n_per_mm > 0.0) || !std::isfinite(object_stiffness_n_per_mm)) {
+    throw std::invalid_argument("calibration: object stiffness " +
+                                std::to_string(object_stiffness_n_per_mm) +
+                                " N/mm: expected a positive, finite stiffness");
+  }
+  if (grasps.empty()) throw std::invalid_argument("calibration: no grasps given");
+  table_options.threads = threads;
+  const double k = object_stiffness_n_per_mm;
+  const double e0 = config.material.youngs_modulus_mpa;
+  model::GripperConfig current = config;
+  ModulusFit fit;
+  double factor = 1.0;
+  std::vector<sensing::ObjectEstimate> estimates;
+  sensing::ObjectEstimate combined;
+  for (int it = 0; it < 5; ++it) {
+    current.material.youngs_modulus_mpa = e0 * factor;
+    const sensing::SensingTables tables = sensing::build_sensing_tables(current, table_options);
+    estimates = object_estimates(tables, grasps);
+    if (estimates.empty()) {
+      throw std::invalid_argument(
+          "calibration: no finger of the " + std::to_string(grasps.size()) +
+          " grasps has an object estimate: each grasp must hold still in contact for a while "
+          "(docs/sensing.md §7)");
+    }
+    combined =
+        sensing::combine_object_estimates(estimates.data(), static_cast<int>(estimates.size()));
+    if (sensing::object_stiffness_n_per_mm(combined) == 0.0f) {
+      throw std::invalid_argument(
+          "calibration: the object reads as rigid (compliance " +
+          std::to_string(combined.compliance_mm_per_n) + " ± " +
+          std::to_string(combined.sigma_mm_per_n) +
+          " mm/N): a known stiffness calibrates only with an object that clearly gives way "
+          "(2-5 N/mm, docs/calibration.md)");
+    }
+    const double step = static_cast<double>(combined.compliance_mm_per_n) * k;
+    fit.iterations = it + 1;
+    factor *= step;
+    if (!(factor > 0.1 && factor < 10.0)) {
+      throw std::invalid_argument(
+          "calibration: the modulus factor came out at " + std::to_string(factor) +
+          ", outside 0.1 … 10: is the object's stiffness " + std::to_string(k) + " N/mm right?");
+    }
+    if (std::fabs(step - 1.0) < 1e-3) break;
+  }
+  fit.factor = factor;
+  fit.modulus_mpa = e0 * factor;
+  fit.object_stiffness_n_per_mm = k;
+  fit.samples = static_cast<long>(estimates.size());
+  // Per finger and grasp, from the last tables (at the E before the last step).
+  const double scale = factor / (static_cast<double>(combined.compliance_mm_per_n) * k);
+  fit.finger_factors.clear();
+  for (const sensing::ObjectEstimate& e : estimates)
+    fit.finger_factors.push_back(scale * static_cast<double>(e.compliance_mm_per_n) * k);
+  double stderr_factor = scale * static_cast<double>(combined.sigma_mm_per_n) * k;
+  const double m = static_cast<double>(fit.finger_factors.size());
+  if (m >= 2.0) {
+    double mean = 0.0, var = 0.0;
+    for (double a : fit.finger_factors) mean += a / m;
+    for (double a : fit.finger_factors) var += (a - mean) * (a - mean) / (m - 1.0);
+    stderr_factor = std::max(stderr_factor, std::sqrt(var / m));
+  }
+  fit.factor_stderr = stderr_factor;
+  fit.rms_residual_before_n = fit.rms_residual_after_n = std::numeric_limits<double>::quiet_NaN();
+  fit.mean_rel_before = fit.mean_rel_after = std::numeric_limits<double>::quiet_NaN();
+  if (has_reference(grasps)) {
+    // A check, where the logs happen to carry a reference force.
+    const Pass before = estimate_all(config, grasps, table_options);
+    current.material.youngs_modulus_mpa = fit.modulus_mpa;
+    const Pass after = estimate_all(current, grasps, table_options);
+    if (before.n > 0 && after.n > 0) {
+      fit.rms_residual_before_n = std::sqrt(before.sq_residual / static_cast<double>(before.n));
+      fit.mean_rel_before = before.rel / static_cast<double>(before.n);
+      fit.rms_residual_after_n = std::sqrt(after.sq_residual / static_cast<double>(after.n));
+      fit.mean_rel_after = after.rel / static_cast<double>(after.n);
+    }
+  }
+  return fit;
+}
+
 std::string calibrated_config_text(const std::string& config_text, const std::string& source,
                                    const ModulusFit& fit) {
   char value[64];
   std::snprintf(value, sizeof value, "%.4f", fit.modulus_mpa);
   char note[256];
-  std::snprintf(note, sizeof note,
-                "# Calibrated by `ropegrip calibrate` from %zu finger grasps (%ld samples): "
-                "%.4f x the previous value, standard error %.4f.",
-                fit.finger_factors.size(), fit.samples, fit.factor, fit.factor_stderr);
+  if (fit.object_stiffness_n_per_mm > 0.0) {
+    std::snprintf(note, sizeof note,
+                  "# Calibrated by `ropegrip calibrate --object-stiffness-n-per-mm %g` from %zu "
+                  "finger grasps: %.4f x the previous value, standard error %.4f.",
+                  fit.object_stiffness_n_per_mm, fit.finger_factors.size(), fit.factor,
+                  fit.factor_stderr);
+  } else {
+    std::snprintf(note, sizeof note,
+                  "# Calibrated by `ropegrip calibrate` from %zu finger grasps (%ld samples): "
+                  "%.4f x the previous value, standard error %.4f.",
+                  fit.finger_factors.size(), fit.samples, fit.factor, fit.factor_stderr);
+  }
   std::istringstream in(config_text);
   std::ostringstream out;
   std::string line;

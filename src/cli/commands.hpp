@@ -76,6 +76,7 @@ struct CalibrateOptions {
   ConfigSource source;
   std::vector<std::string> logs;
   std::string out_path;
+  double object_stiffness_n_per_mm = 0.0;  // > 0: reference-free, an object of this stiffness
   int threads = 2;
   bool json = false;
 };

@@ -110,6 +110,11 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
   calibrate_cmd->add_option("--out", cal.out_path, "write the calibrated config (TOML) here");
+  calibrate_cmd
+      ->add_option("--object-stiffness-n-per-mm", cal.object_stiffness_n_per_mm,
+                   "reference-free: the logs grasp (and hold) an object of this known contact "
+                   "stiffness; no reference force needed")
+      ->check(CLI::PositiveNumber);
   calibrate_cmd->add_option("--threads", cal.threads, "worker threads")->check(CLI::Range(1, 64));
   calibrate_cmd->add_flag("--json", cal.json, "print one JSON document on stdout");
 

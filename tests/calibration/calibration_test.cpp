@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
+#include <limits>
 #include <string>
 
 #include "ropegrip/experiment/experiment.hpp"
@@ -174,6 +176,89 @@ TEST(Calibration, StudioRecordingsArePairedTelemetryAndTruthAtEveryTick) {
             std::string::npos);
   EXPECT_NE(message("board.csv", header + rows(1000, false)).find("no plant_truth rows"),
             std::string::npos);
+  // Reference-free, a real board's recording (no plant_truth) reads as it is.
+  const RecordedGrasp board =
+      read_grasp_csv(write("board2.csv", header + rows(1000, false)), Reference::kOptional);
+  ASSERT_EQ(board.run.samples.size(), 12u);
+  EXPECT_EQ(board.run.samples[11].microsteps, 44);
+  EXPECT_TRUE(std::isnan(board.reference_force_n[3][1]));
+  // And a simulate-style log without the reference columns.
+  const std::string plain = "time_s,microsteps,f1_adc_code,f2_adc_code,f3_adc_code\n" + [] {
+    std::string r;
+    for (int k = 0; k < 12; ++k)
+      r += std::to_string(0.001 * k) + "," + std::to_string(k) + ",2048,2049,2050\n";
+    return r;
+  }();
+  EXPECT_NE(message("plain.csv", plain).find("f1_reference_force_n"), std::string::npos);
+  EXPECT_EQ(read_grasp_csv(write("plain2.csv", plain), Reference::kOptional).run.samples.size(),
+            12u);
+}
+
+TEST(Calibration, WithoutAForceSensorAnObjectOfKnownStiffnessGivesTheModulus) {
+  // Reference-free (docs/calibration.md): three grasps of a 2 N/mm object
+  // on a twin 15 % stiffer than the config, the reference forces dropped.
+  const model::GripperConfig config = model::load_preset("paper");
+  std::vector<RecordedGrasp> grasps;
+  int i = 0;
+  for (const auto& [diameter, node] : {std::pair{85.0, 12}, {90.0, 13}, {95.0, 14}}) {
+    twin::GraspCase g;
+    g.diameter_mm = diameter;
+    g.contact_node = node;
+    g.seed = static_cast<std::uint64_t>(21 + i++);
+    g.modulus_error = 0.15;
+    g.object_stiffness_n_per_mm = 2.0;
+    RecordedGrasp r = recorded_grasp(twin::simulate_grasp(config, g), "known stiffness");
+    for (auto& row : r.reference_force_n) row.fill(std::numeric_limits<double>::quiet_NaN());
+    grasps.push_back(std::move(r));
+  }
+  const ModulusFit fit = fit_modulus_known_stiffness(config, grasps, 2.0);
+  std::printf("reference-free: factor %.4f +- %.4f (twin 1.15), %d iterations\n", fit.factor,
+              fit.factor_stderr, fit.iterations);
+  EXPECT_NEAR(fit.factor, 1.15, 0.05 * 1.15);
+  EXPECT_GT(fit.factor_stderr, 0.0);
+  EXPECT_LT(std::fabs(fit.factor - 1.15), 3.0 * fit.factor_stderr);
+  EXPECT_EQ(fit.samples, 9);
+  EXPECT_EQ(fit.object_stiffness_n_per_mm, 2.0);
+  EXPECT_TRUE(std::isnan(fit.mean_rel_after));  // no reference: no residuals
+  // The written config says how it was found.
+  const std::string text =
+      calibrated_config_text(std::string(model::preset_text("paper")), "preset:paper", fit);
+  EXPECT_NE(text.find("--object-stiffness-n-per-mm 2"), std::string::npos);
+}
+
+TEST(Calibration, TheReferenceFreeFitRefusesWhatCannotCalibrate) {
+  model::GripperConfig config = model::load_preset("paper");
+  config.twin.elements_per_segment = 2;
+  twin::GraspCase g;
+  g.diameter_mm = 90.0;
+  g.contact_node = 13;
+  const std::vector<RecordedGrasp> rigid = {
+      recorded_grasp(twin::simulate_grasp(config, g), "rigid")};
+  sensing::TableOptions coarse;
+  coarse.columns = 10;
+  coarse.levels = 12;
+  coarse.elements_per_segment = 2;
+  const auto message = [&](double k, const std::vector<RecordedGrasp>& grasps) {
+    try {
+      fit_modulus_known_stiffness(config, grasps, k, 2, coarse);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message(0.0, rigid).find("expected a positive, finite stiffness"), std::string::npos);
+  EXPECT_NE(message(std::numeric_limits<double>::infinity(), rigid).find("positive, finite"),
+            std::string::npos);
+  EXPECT_NE(message(2.0, {}).find("no grasps"), std::string::npos);
+  // A grasp cut before it holds: no finger has an estimate.
+  std::vector<RecordedGrasp> cut = rigid;
+  cut[0].run.samples.resize(cut[0].run.samples.size() / 2);
+  cut[0].reference_force_n.resize(cut[0].run.samples.size());
+  const std::string no_estimate = message(2.0, cut);
+  EXPECT_TRUE(no_estimate.find("no finger") != std::string::npos ||
+              no_estimate.find("rigid") != std::string::npos)
+      << no_estimate;
+  EXPECT_NE(message(2.0, rigid).find("reads as rigid"), std::string::npos) << message(2.0, rigid);
 }
 
 }  // namespace

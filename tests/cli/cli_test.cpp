@@ -197,6 +197,15 @@ TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
                                  "f2_reference_force_n,f3_adc_code,f3_reference_force_n\n"
                                  "0,0,2048,0,2048,0,2048,0\n0.001,0,20x8,0,2048,0,2048,0\n"),
        "bad_code.csv line 3, column f1_adc_code: '20x8' is not a finite number"},
+      {"calibrate " + write_temp("k.csv", "time_s,microsteps,f1_adc_code\n0,0,2048\n") +
+           " --object-stiffness-n-per-mm 0",
+       "--object-stiffness-n-per-mm"},
+      {"calibrate " +
+           write_temp("short.csv",
+                      "time_s,microsteps,f1_adc_code,f2_adc_code,f3_adc_code\n"
+                      "0,0,2048,2048,2048\n") +
+           " --object-stiffness-n-per-mm 2",
+       "short.csv: 1 samples, expected a whole grasp"},
       {"experiment --nodes 9", "--nodes: node 9 is not on the contact flank"},
       {"experiment --diameters-mm -5", "--diameters-mm"},
       {"experiment --modulus-error -2", "--modulus-error -2"},

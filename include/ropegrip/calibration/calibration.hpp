@@ -26,12 +26,17 @@ struct RecordedGrasp {
   std::vector<std::array<double, twin::kFingerCount>> reference_force_n;
 };
 
+// Whether a grasp log must carry a reference force (the reference-free fit
+// reads logs without one: a real board's studio recording has no plant_truth).
+enum class Reference { kRequired, kOptional };
+
 // Reads a grasp CSV: `ropegrip simulate --out`, `ropegrip experiment --out`
 // or a studio recording. Needs the columns time_s, microsteps, fK_adc_code
 // and fK_reference_force_n (K = 1, 2, 3); others are ignored, and so are
 // lines starting with '#'. Throws std::invalid_argument naming the file,
-// line, column and value on any defect.
-RecordedGrasp read_grasp_csv(const std::string& path);
+// line, column and value on any defect. With Reference::kOptional a log
+// without reference forces is read too (they are NaN).
+RecordedGrasp read_grasp_csv(const std::string& path, Reference reference = Reference::kRequired);
 
 // A twin run cut down to what a user records (the MCU's signals and the
 // reference sensor); the truth is dropped.
@@ -48,6 +53,8 @@ struct ModulusFit {
   double mean_rel_before = 0.0;        // |estimate − reference| / reference
   double mean_rel_after = 0.0;
   int iterations = 0;
+  // > 0: the reference-free fit, against an object of this contact stiffness.
+  double object_stiffness_n_per_mm = 0.0;
 };
 
 // Least-squares fit of the TPU modulus: estimates each grasp with tables
@@ -57,6 +64,23 @@ struct ModulusFit {
 // `table_options` sets the tables' resolution (its threads are `threads`).
 ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
                        int threads = 2, sensing::TableOptions table_options = {});
+
+// Reference-free (docs/calibration.md "Without a force sensor"): grasps of
+// an object of known contact stiffness k, each held still in contact. The
+// object fit's compliance C (docs/sensing.md §7) reads the give, which is
+// geometric, against the table's force, which scales with E: with tables at
+// E, C_fit = C_true · E_true / E, so the factor is C_fit · k. Iterated
+// (tables rebuilt at the new E) until it changes by less than 10⁻³, at most
+// 5 times. The fingers' estimates are combined by inverse variance;
+// factor_stderr is the larger of that and the spread of the per-finger
+// factors. `samples` counts the finger estimates used. With reference
+// forces in every grasp the residual fields are filled as by fit_modulus,
+// else NaN. Throws std::invalid_argument if no finger has an estimate or k
+// is not positive and finite.
+ModulusFit fit_modulus_known_stiffness(const model::GripperConfig& config,
+                                       const std::vector<RecordedGrasp>& grasps,
+                                       double object_stiffness_n_per_mm, int threads = 2,
+                                       sensing::TableOptions table_options = {});
 
 // `config_text` (the TOML the config came from) with material.youngs_modulus_mpa
 // set to `modulus_mpa` and a comment on how it was found; comments and the

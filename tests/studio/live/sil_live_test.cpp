@@ -101,8 +101,9 @@ TEST(SilLive, GraspAtFullRateWithNoLostFrameRecordedAndPlotted) {
   bool shot_taken = false;
   ASSERT_TRUE(QTest::qWaitFor(
       [&] {
-        if (!shot_taken && last_state(w.model()) == p::GripperState::kContact &&
-            w.model().samples().back().average_n > 4.0) {
+        // Any poll in contact (0.6 s of it in real time; a loaded machine may
+        // poll the window only a few times in that).
+        if (!shot_taken && last_state(w.model()) == p::GripperState::kContact) {
           // Mid-grasp, for the CI artifact.
           const QImage shot = w.screenshot();
           shot.save(artifact(QStringLiteral("studio_sil_grasp.png")), "PNG");
