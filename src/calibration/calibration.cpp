@@ -447,6 +447,48 @@ ModulusFit fit_modulus_known_stiffness(const model::GripperConfig& config,
   return fit;
 }
 
+std::string describe_fit(const ModulusFit& fit, const model::GripperConfig& config,
+                         std::size_t grasps) {
+  std::ostringstream out;
+  char line[320];
+  if (fit.object_stiffness_n_per_mm > 0.0) {
+    std::snprintf(line, sizeof line,
+                  "ropegrip calibrate: %s, %zu grasps of a %g N/mm object, %ld finger estimates "
+                  "of its compliance (reference-free)\n",
+                  config.source.c_str(), grasps, fit.object_stiffness_n_per_mm, fit.samples);
+  } else {
+    std::snprintf(line, sizeof line,
+                  "ropegrip calibrate: %s, %zu grasps, %ld samples (reference above 5 %% of its "
+                  "peak)\n",
+                  config.source.c_str(), grasps, fit.samples);
+  }
+  out << line;
+  std::snprintf(line, sizeof line,
+                "TPU modulus: %.3f MPa -> %.3f MPa (factor %.4f, standard error %.4f, %d "
+                "iterations)\n",
+                config.material.youngs_modulus_mpa, fit.modulus_mpa, fit.factor, fit.factor_stderr,
+                fit.iterations);
+  out << line << "per finger and grasp:";
+  for (double a : fit.finger_factors) {
+    std::snprintf(line, sizeof line, " %.4f", a);
+    out << line;
+  }
+  out << "\n";
+  if (std::isfinite(fit.rms_residual_before_n)) {
+    std::snprintf(line, sizeof line,
+                  "reference - model estimate: RMS %.3f N -> %.3f N, mean relative %.2f %% -> "
+                  "%.2f %%\n",
+                  fit.rms_residual_before_n, fit.rms_residual_after_n, 100.0 * fit.mean_rel_before,
+                  100.0 * fit.mean_rel_after);
+    out << line;
+  } else {
+    out << "no reference force in the logs: no residuals to show\n";
+  }
+  out << "sensor offsets need no fit (each grasp's free baseline removes them); rope slack is not "
+         "fitted\n";
+  return out.str();
+}
+
 std::string calibrated_config_text(const std::string& config_text, const std::string& source,
                                    const ModulusFit& fit) {
   char value[64];

@@ -74,34 +74,7 @@ int run_calibrate(const CalibrateOptions& o) {
     std::cout << doc.dump(2) << "\n";
     return 0;
   }
-  if (fit.object_stiffness_n_per_mm > 0.0) {
-    std::printf(
-        "ropegrip calibrate: %s, %zu grasps of a %g N/mm object, %ld finger estimates of its "
-        "compliance (reference-free)\n",
-        config.source.c_str(), grasps.size(), fit.object_stiffness_n_per_mm, fit.samples);
-  } else {
-    std::printf(
-        "ropegrip calibrate: %s, %zu grasps, %ld samples (reference above 5 %% of its peak)\n",
-        config.source.c_str(), grasps.size(), fit.samples);
-  }
-  std::printf(
-      "TPU modulus: %.3f MPa -> %.3f MPa (factor %.4f, standard error %.4f, %d iterations)\n",
-      config.material.youngs_modulus_mpa, fit.modulus_mpa, fit.factor, fit.factor_stderr,
-      fit.iterations);
-  std::printf("per finger and grasp:");
-  for (double a : fit.finger_factors) std::printf(" %.4f", a);
-  std::printf("\n");
-  if (std::isfinite(fit.rms_residual_before_n)) {
-    std::printf(
-        "reference - model estimate: RMS %.3f N -> %.3f N, mean relative %.2f %% -> %.2f %%\n",
-        fit.rms_residual_before_n, fit.rms_residual_after_n, 100.0 * fit.mean_rel_before,
-        100.0 * fit.mean_rel_after);
-  } else {
-    std::printf("no reference force in the logs: no residuals to show\n");
-  }
-  std::printf(
-      "sensor offsets need no fit (each grasp's free baseline removes them); rope slack is not "
-      "fitted\n");
+  std::fputs(calibration::describe_fit(fit, config, grasps.size()).c_str(), stdout);
   if (!o.out_path.empty()) std::printf("wrote %s\n", o.out_path.c_str());
   return 0;
 }

@@ -82,6 +82,11 @@ ModulusFit fit_modulus_known_stiffness(const model::GripperConfig& config,
                                        double object_stiffness_n_per_mm, int threads = 2,
                                        sensing::TableOptions table_options = {});
 
+// The fit in a few lines, as `ropegrip calibrate` prints it and the studio's
+// calibration dialog shows it (config: the one the fit started from).
+std::string describe_fit(const ModulusFit& fit, const model::GripperConfig& config,
+                         std::size_t grasps);
+
 // `config_text` (the TOML the config came from) with material.youngs_modulus_mpa
 // set to `modulus_mpa` and a comment on how it was found; comments and the
 // other keys stay as they were. The result is parsed back and checked.

@@ -31,6 +31,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ropegrip/studio/app/calibration_dialog.hpp"
 #include "ropegrip/studio/app/live_chart_view.hpp"
 #include "ropegrip/studio/app/table_source.hpp"
 #include "ropegrip/studio/app/threaded_serial_port.hpp"
@@ -355,11 +356,16 @@ QWidget* MainWindow::build_control_panel() {
   open_button_ = new QPushButton(QStringLiteral("Open"));
   clear_button_ = new QPushButton(QStringLiteral("Clear fault"));
   upload_button_ = new QPushButton(QStringLiteral("Upload tables…"));
+  auto* calibrate_button = new QPushButton(QStringLiteral("Calibrate…"));
+  calibrate_button->setToolTip(
+      QStringLiteral("fit the TPU modulus on recorded calibration grasps, save the config, "
+                     "upload its tables"));
   buttons->addWidget(start_button_, 0, 0);
   buttons->addWidget(stop_button_, 0, 1);
   buttons->addWidget(open_button_, 1, 0);
   buttons->addWidget(clear_button_, 1, 1);
   buttons->addWidget(upload_button_, 2, 0, 1, 2);
+  buttons->addWidget(calibrate_button, 3, 0, 1, 2);
   v->addLayout(buttons);
   connect(start_button_, &QPushButton::clicked, this, &MainWindow::start_grasp);
   connect(stop_button_, &QPushButton::clicked, this, [this] {
@@ -372,6 +378,11 @@ QWidget* MainWindow::build_control_panel() {
     if (!client_.clear_fault()) error(QStringLiteral("Clear fault"), client_.last_error());
   });
   connect(upload_button_, &QPushButton::clicked, this, &MainWindow::upload_tables);
+  connect(calibrate_button, &QPushButton::clicked, this, [this] {
+    CalibrationDialog* d = open_calibration();
+    d->show();
+    d->raise();
+  });
 
   auto* data_box = new QGroupBox(QStringLiteral("Data"));
   auto* dv = new QGridLayout(data_box);
@@ -683,6 +694,16 @@ void MainWindow::upload_tables_from(const QString& path) {
   update_controls();
 }
 
+CalibrationDialog* MainWindow::open_calibration() {
+  if (calibration_ == nullptr) {
+    calibration_ = new CalibrationDialog(this);
+    for (const QString& p : recorded_paths_) calibration_->add_recording(p);
+    connect(calibration_, &CalibrationDialog::uploadRequested, this,
+            [this](const QString& path) { upload_tables_from(path); });
+  }
+  return calibration_;
+}
+
 void MainWindow::finish_table_upload(const TableSource& source) {
   if (table_builder_ != nullptr) table_builder_->wait();
   table_builder_ = nullptr;
@@ -791,6 +812,8 @@ void MainWindow::stop_recording() {
   try {
     recorder_.close();
     append_log(QStringLiteral("recorded %1 rows to %2").arg(rows).arg(path));
+    recorded_paths_ << path;
+    if (calibration_ != nullptr) calibration_->add_recording(path);
   } catch (const record::RecordingError& e) {
     error(QStringLiteral("Record"), QString::fromStdString(e.what()));
   }

@@ -8,6 +8,7 @@
 
 #include <QtCore/QElapsedTimer>
 #include <QtCore/QString>
+#include <QtCore/QStringList>
 #include <QtCore/QTimer>
 #include <QtGui/QImage>
 #include <QtWidgets/QMainWindow>
@@ -33,6 +34,8 @@ class QSpinBox;
 class QThread;
 
 namespace ropegrip::studio::app {
+
+class CalibrationDialog;
 
 class LiveChartView;
 class ThreadedSerialPort;
@@ -70,6 +73,10 @@ class MainWindow : public QMainWindow {
   // (.toml) on a worker thread, or a blob file; checked, then uploaded.
   // tableSourceDone() tells how it went.
   void upload_tables_from(const QString& path);
+  // The calibration dialog (docs/calibration.md "In the studio"), created on
+  // first use with the recordings made since; its upload goes through
+  // upload_tables_from().
+  CalibrationDialog* open_calibration();
 
   void start_grasp();
   void emergency_stop();
@@ -164,7 +171,9 @@ class MainWindow : public QMainWindow {
   QPushButton* open_button_ = nullptr;
   QPushButton* clear_button_ = nullptr;
   QPushButton* upload_button_ = nullptr;
-  QThread* table_builder_ = nullptr;  // building a config's tables, or null
+  CalibrationDialog* calibration_ = nullptr;  // owned by the window (Qt parent)
+  QStringList recorded_paths_;                // this session's recordings, oldest first
+  QThread* table_builder_ = nullptr;          // building a config's tables, or null
   QPushButton* estop_button_ = nullptr;
   QPushButton* record_button_ = nullptr;
   QPushButton* pause_button_ = nullptr;
