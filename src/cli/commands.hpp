@@ -51,7 +51,8 @@ struct SimulateOptions {
   double modulus_error = 0.0;
   double object_stiffness_n_per_mm = 0.0;
   std::string csv_path;
-  bool estimate = false;  // also run the firmware's sensing on the grasp
+  bool estimate = false;           // also run the firmware's sensing on the grasp
+  double table_diameter_mm = 0.0;  // > 0: its tables for this circle (default: the config's)
   bool json = false;
 };
 int run_simulate(const SimulateOptions& options);

@@ -75,6 +75,10 @@ int main(int argc, char** argv) {
   simulate_cmd->add_flag("--estimate", sim.estimate,
                          "run the firmware's sensing on the grasp (tables built from the config) "
                          "and print its force, location and object stiffness per finger");
+  simulate_cmd
+      ->add_option("--table-diameter-mm", sim.table_diameter_mm,
+                   "with --estimate: tables for a rigid circle of this diameter (default 90)")
+      ->check(CLI::Range(1.0, 10000.0));
   simulate_cmd->add_flag("--json", sim.json, "print one JSON document on stdout");
 
   cli::ExperimentOptions exp;

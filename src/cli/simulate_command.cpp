@@ -100,7 +100,14 @@ int run_simulate(const SimulateOptions& o) {
   if (o.estimate) {
     // What the firmware would say: its sensing replayed on the grasp's
     // microsteps and ADC codes, with tables built from the config alone.
-    const sensing::SensingTables tables = sensing::build_sensing_tables(config);
+    sensing::TableOptions table_options;
+    if (o.table_diameter_mm > 0.0) table_options.table_diameter_mm = o.table_diameter_mm;
+    sensing::SensingTables tables;
+    try {
+      tables = sensing::build_sensing_tables(config, table_options);
+    } catch (const std::invalid_argument& e) {
+      throw UsageError(std::string("--table-diameter-mm: ") + e.what());
+    }
     const experiment::GraspEstimates estimates = experiment::estimate_grasp(tables, run);
     nlohmann::json est = nlohmann::json::array();
     for (int i = 0; i < twin::kFingerCount; ++i) {

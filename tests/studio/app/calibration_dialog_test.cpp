@@ -13,6 +13,7 @@
 #include <QtWidgets/QPushButton>
 #include <string>
 
+#include "../support/widgets_app.hpp"
 #include "ropegrip/model/gripper_config.hpp"
 #include "ropegrip/studio/app/main_window.hpp"
 #include "ropegrip/studio/record/csv_recording.hpp"
@@ -24,11 +25,7 @@ namespace {
 namespace p = ropegrip::protocol;
 
 QApplication& app() {
-  static int argc = 1;
-  static char arg0[] = "calibration_dialog_test";
-  static char* argv[] = {arg0, nullptr};
-  static QApplication* a = new QApplication(argc, argv);
-  return *a;
+  return testing::widgets_app();
 }
 
 QString temp_path(const QString& name) {

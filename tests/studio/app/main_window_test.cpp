@@ -17,6 +17,7 @@
 #include <set>
 
 #include "../support/fake_device.hpp"
+#include "../support/widgets_app.hpp"
 #include "ropegrip/model/gripper_config.hpp"
 #include "ropegrip/sensing/offline/table_generator.hpp"
 #include "ropegrip/studio/charts/chart_builder.hpp"
@@ -27,11 +28,7 @@ namespace {
 namespace p = ropegrip::protocol;
 
 QApplication& app() {
-  static int argc = 1;
-  static char arg0[] = "main_window_test";
-  static char* argv[] = {arg0, nullptr};
-  static QApplication* a = new QApplication(argc, argv);
-  return *a;
+  return testing::widgets_app();
 }
 
 std::string temp_file(const std::string& name, const std::string& ext) {

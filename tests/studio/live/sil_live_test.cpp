@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "../support/widgets_app.hpp"
 #include "ropegrip/studio/app/main_window.hpp"
 #include "ropegrip/studio/plots/session_charts.hpp"
 #include "ropegrip/studio/record/csv_recording.hpp"
@@ -29,11 +30,7 @@ namespace p = ropegrip::protocol;
 using link::LinkState;
 
 QApplication& app() {
-  static int argc = 1;
-  static char arg0[] = "sil_live_test";
-  static char* argv[] = {arg0, nullptr};
-  static QApplication* a = new QApplication(argc, argv);
-  return *a;
+  return testing::widgets_app();
 }
 
 QString artifact(const QString& name) {

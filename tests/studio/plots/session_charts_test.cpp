@@ -16,6 +16,7 @@
 #include <set>
 
 #include "../support/fake_device.hpp"
+#include "../support/widgets_app.hpp"
 #include "ropegrip/studio/charts/chart_builder.hpp"
 
 namespace ropegrip::studio::plots {
@@ -25,11 +26,7 @@ namespace p = ropegrip::protocol;
 using model::SessionModel;
 
 QApplication& app() {
-  static int argc = 1;
-  static char arg0[] = "session_charts_test";
-  static char* argv[] = {arg0, nullptr};
-  static QApplication* a = new QApplication(argc, argv);
-  return *a;
+  return testing::widgets_app();
 }
 
 SessionModel grasp(bool truth, int samples = 600) {

@@ -37,21 +37,28 @@ double mean_true_in_contact(const p::PlantTruth& t) {
   return n > 0 ? sum / n : 0.0;
 }
 
+// Connects, says hello and waits for idle; then starts a grasp.
+bool start_grasp_when_idle(SilProcess& sil, p::GraspMode mode, float force_n) {
+  sil.connect();
+  sil.send(p::Hello{});
+  p::Telemetry t;
+  const bool idle = sil.receive([&](const p::Frame& f) {
+    return p::decode_message(f, &t) == p::Status::kOk && t.state == p::GripperState::kIdle;
+  });
+  p::StartGrasp start;
+  start.mode = mode;
+  start.force_limit_n = force_n;
+  sil.send(start);
+  return idle;
+}
+
 Outcome force_grasp(double diameter_mm, float target_n) {
   char d[16];
   std::snprintf(d, sizeof d, "%.0f", diameter_mm);
   SilProcess sil({"--pty", "--fast", "--telemetry-every", "1", "--diameter-mm", d, "--contact-node",
                   "13", "--start-closed-microsteps", "0"});
-  sil.connect();
-  sil.send(p::Hello{});
+  EXPECT_TRUE(start_grasp_when_idle(sil, p::GraspMode::kForceControl, target_n));
   p::Telemetry t;
-  EXPECT_TRUE(sil.receive([&](const p::Frame& f) {
-    return p::decode_message(f, &t) == p::Status::kOk && t.state == p::GripperState::kIdle;
-  }));
-  p::StartGrasp start;
-  start.mode = p::GraspMode::kForceControl;
-  start.force_limit_n = target_n;
-  sil.send(start);
   Outcome out;
   std::uint32_t start_us = 0, settled_us = 0;
   int after = 0;
@@ -103,16 +110,8 @@ TEST(SilObjectStiffness, TheTelemetryCarriesTheObjectsStiffnessOnceTheGraspHolds
   SilProcess sil({"--pty", "--fast", "--telemetry-every", "1", "--diameter-mm", "90",
                   "--contact-node", "13", "--seed", "3", "--object-stiffness-n-per-mm", "5",
                   "--start-closed-microsteps", "0"});
-  sil.connect();
-  sil.send(p::Hello{});
+  ASSERT_TRUE(start_grasp_when_idle(sil, p::GraspMode::kToForceLimit, 10.0f));
   p::Telemetry t;
-  ASSERT_TRUE(sil.receive([&](const p::Frame& f) {
-    return p::decode_message(f, &t) == p::Status::kOk && t.state == p::GripperState::kIdle;
-  }));
-  p::StartGrasp start;
-  start.mode = p::GraspMode::kToForceLimit;
-  start.force_limit_n = 10.0f;
-  sil.send(start);
   int holding_ticks = 0;
   bool estimate_while_closing = false;
   ASSERT_TRUE(sil.receive(
