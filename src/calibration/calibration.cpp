@@ -242,10 +242,18 @@ struct Pass {
   std::vector<double> finger_factors;
 };
 
-// One estimate of every grasp with the tables of `config`.
-Pass estimate_all(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
-                  const sensing::TableOptions& options) {
-  const sensing::SensingTables tables = sensing::build_sensing_tables(config, options);
+// Standard error of the mean of per-finger factors (0 for fewer than two).
+double mean_stderr(const std::vector<double>& factors) {
+  const double m = static_cast<double>(factors.size());
+  if (m < 2.0) return 0.0;
+  double mean = 0.0, var = 0.0;
+  for (double a : factors) mean += a / m;
+  for (double a : factors) var += (a - mean) * (a - mean) / (m - 1.0);
+  return std::sqrt(var / m);
+}
+
+// One estimate of every grasp with `tables`.
+Pass estimate_all(const sensing::SensingTables& tables, const std::vector<RecordedGrasp>& grasps) {
   Pass p;
   for (const RecordedGrasp& g : grasps) {
     const experiment::GraspEstimates est = experiment::estimate_grasp(tables, g.run);
@@ -292,7 +300,7 @@ ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<Rec
   Pass pass;
   for (int it = 0; it < 5; ++it) {
     current.material.youngs_modulus_mpa = e0 * factor;
-    pass = estimate_all(current, grasps, table_options);
+    pass = estimate_all(sensing::build_sensing_tables(current, table_options), grasps);
     if (pass.n < 50 || pass.sum_ff <= 0.0) {
       throw std::invalid_argument("calibration: " + std::to_string(pass.n) +
                                   " samples in contact above 5 % of the reference peak, "
@@ -312,7 +320,7 @@ ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<Rec
   }
   // The residuals after the last scale step, from the last estimate.
   current.material.youngs_modulus_mpa = e0 * factor;
-  pass = estimate_all(current, grasps, table_options);
+  pass = estimate_all(sensing::build_sensing_tables(current, table_options), grasps);
   fit.factor = factor;
   fit.modulus_mpa = e0 * factor;
   fit.samples = pass.n;
@@ -321,13 +329,7 @@ ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<Rec
   // Each finger factor relative to the fit, scaled back to the config's E.
   fit.finger_factors.clear();
   for (double a : pass.finger_factors) fit.finger_factors.push_back(a * factor);
-  const double m = static_cast<double>(fit.finger_factors.size());
-  if (m >= 2.0) {
-    double mean = 0.0, var = 0.0;
-    for (double a : fit.finger_factors) mean += a / m;
-    for (double a : fit.finger_factors) var += (a - mean) * (a - mean) / (m - 1.0);
-    fit.factor_stderr = std::sqrt(var / m);
-  }
+  fit.factor_stderr = mean_stderr(fit.finger_factors);
   return fit;
 }
 
@@ -382,9 +384,11 @@ ModulusFit fit_modulus_known_stiffness(const model::GripperConfig& config,
   double factor = 1.0;
   std::vector<sensing::ObjectEstimate> estimates;
   sensing::ObjectEstimate combined;
+  sensing::SensingTables config_tables;  // the first iteration's, for the residual check
   for (int it = 0; it < 5; ++it) {
     current.material.youngs_modulus_mpa = e0 * factor;
     const sensing::SensingTables tables = sensing::build_sensing_tables(current, table_options);
+    if (it == 0) config_tables = tables;
     estimates = object_estimates(tables, grasps);
     if (estimates.empty()) {
       throw std::invalid_argument(
@@ -421,22 +425,15 @@ ModulusFit fit_modulus_known_stiffness(const model::GripperConfig& config,
   fit.finger_factors.clear();
   for (const sensing::ObjectEstimate& e : estimates)
     fit.finger_factors.push_back(scale * static_cast<double>(e.compliance_mm_per_n) * k);
-  double stderr_factor = scale * static_cast<double>(combined.sigma_mm_per_n) * k;
-  const double m = static_cast<double>(fit.finger_factors.size());
-  if (m >= 2.0) {
-    double mean = 0.0, var = 0.0;
-    for (double a : fit.finger_factors) mean += a / m;
-    for (double a : fit.finger_factors) var += (a - mean) * (a - mean) / (m - 1.0);
-    stderr_factor = std::max(stderr_factor, std::sqrt(var / m));
-  }
-  fit.factor_stderr = stderr_factor;
+  fit.factor_stderr = std::max(scale * static_cast<double>(combined.sigma_mm_per_n) * k,
+                               mean_stderr(fit.finger_factors));
   fit.rms_residual_before_n = fit.rms_residual_after_n = std::numeric_limits<double>::quiet_NaN();
   fit.mean_rel_before = fit.mean_rel_after = std::numeric_limits<double>::quiet_NaN();
   if (has_reference(grasps)) {
     // A check, where the logs happen to carry a reference force.
-    const Pass before = estimate_all(config, grasps, table_options);
+    const Pass before = estimate_all(config_tables, grasps);
     current.material.youngs_modulus_mpa = fit.modulus_mpa;
-    const Pass after = estimate_all(current, grasps, table_options);
+    const Pass after = estimate_all(sensing::build_sensing_tables(current, table_options), grasps);
     if (before.n > 0 && after.n > 0) {
       fit.rms_residual_before_n = std::sqrt(before.sq_residual / static_cast<double>(before.n));
       fit.mean_rel_before = before.rel / static_cast<double>(before.n);

@@ -372,44 +372,51 @@ bool fit_object_pair(const SensingTables& t, int j, int n_seen, const float* lev
   const std::int16_t* f1 = t.force[j + 1];
   const float lever_a0 = t.column_lever_mm[j], lever_a1 = t.column_lever_mm[j + 1];
   const float lever_b0 = t.column_lever_mm_per_n[j], lever_b1 = t.column_lever_mm_per_n[j + 1];
+  // e (the surplus turn over column j) and d (column j+1 less j) do not
+  // depend on u: their centred sums once; only f is redone per pass.
+  float e[kMaxLevels], d[kMaxLevels], f[kMaxLevels];
+  float me = 0.0f, md = 0.0f;
+  for (int k = 0; k < n; ++k) {
+    e[k] = (level_angle[k] - level_angle[0]) - kRotationScale * static_cast<float>(r0[k]);
+    d[k] = kRotationScale * static_cast<float>(r1[k] - r0[k]);
+    me += e[k];
+    md += d[k];
+  }
+  const float inv_n = 1.0f / static_cast<float>(n);
+  me *= inv_n;
+  md *= inv_n;
+  float see = 0.0f, sdd = 0.0f, sde = 0.0f;
+  for (int k = 0; k < n; ++k) {
+    const float ce = e[k] - me, cd = d[k] - md;
+    see += ce * ce;
+    sdd += cd * cd;
+    sde += cd * ce;
+  }
   float u = 0.5f;
   float g = 0.0f;
   float sse = kInfinity;
   float sff = 0.0f;
   float det = 0.0f;
-  float sdd = 0.0f;
   // Twice: the force at the level depends (mildly) on u.
   for (int pass = 0; pass < 2; ++pass) {
-    float me = 0.0f, md = 0.0f, mf = 0.0f;
-    float e[kMaxLevels], d[kMaxLevels], f[kMaxLevels];
     // f_k = ∫₀^F_k dF / L(F): the turn per unit of compliance (rad · N/mm),
     // midpoint rule between levels.
     const float lever_a = lerp(lever_a0, lever_a1, u), lever_b = lerp(lever_b0, lever_b1, u);
-    float force_before = 0.0f, turn_per_compliance = 0.0f;
+    float force_before = 0.0f, turn_per_compliance = 0.0f, mf = 0.0f;
     for (int k = 0; k < n; ++k) {
-      e[k] = (level_angle[k] - level_angle[0]) - kRotationScale * static_cast<float>(r0[k]);
-      d[k] = kRotationScale * static_cast<float>(r1[k] - r0[k]);
       const float force = kForceScale * lerp(f0[k], f1[k], u);
       const float lever = lever_a + lever_b * 0.5f * (force + force_before);
       turn_per_compliance += (force - force_before) / (lever > 1.0f ? lever : 1.0f);
       force_before = force;
       f[k] = turn_per_compliance;
-      me += e[k];
-      md += d[k];
       mf += f[k];
     }
-    const float inv_n = 1.0f / static_cast<float>(n);
-    me *= inv_n;
-    md *= inv_n;
     mf *= inv_n;
-    float see = 0.0f, sde = 0.0f, sfe = 0.0f, sdf = 0.0f;
-    sdd = sff = 0.0f;
+    float sfe = 0.0f, sdf = 0.0f;
+    sff = 0.0f;
     for (int k = 0; k < n; ++k) {
       const float ce = e[k] - me, cd = d[k] - md, cf = f[k] - mf;
-      see += ce * ce;
-      sdd += cd * cd;
       sff += cf * cf;
-      sde += cd * ce;
       sfe += cf * ce;
       sdf += cd * cf;
     }

@@ -59,14 +59,16 @@ std::string join_columns() {
   return line;
 }
 
+// One more cell: its separator, then the value.
 void put_float(std::string& row, float v) {
   char buf[32];
-  std::snprintf(buf, sizeof buf, "%.9g", static_cast<double>(v));  // exact for a float
+  std::snprintf(buf, sizeof buf, ",%.9g", static_cast<double>(v));  // exact for a float
   row += buf;
 }
 
 template <class Int>
 void put_int(std::string& row, Int v) {
+  row += ',';
   row += std::to_string(v);
 }
 
@@ -138,34 +140,21 @@ void CsvRecorder::write_telemetry(double host_time_s, std::uint16_t sequence,
                                   const p::Telemetry& t) {
   if (!out_.is_open()) return;
   std::string row = start_row(host_time_s, "telemetry", sequence, t.time_us);
-  row += ',';
   put_int(row, static_cast<unsigned>(t.state));
-  row += ',';
   put_int(row, t.microsteps);
   for (const p::FingerTelemetry& f : t.fingers) {
-    row += ',';
     put_int(row, f.adc_code);
-    row += ',';
     put_int(row, static_cast<unsigned>(f.contact));
-    row += ',';
     put_int(row, f.node);
-    row += ',';
     put_float(row, f.position_mm);
-    row += ',';
     put_float(row, f.force_n);
-    row += ',';
     put_float(row, f.confidence);
-    row += ',';
     put_int(row, static_cast<unsigned>(f.flags));
-    row += ',';
     put_float(row, f.object_compliance_mm_per_n);
-    row += ',';
     put_float(row, f.object_sigma_mm_per_n);
   }
   pad_to(row, kTruthBase, kColumnCount);
-  out_ << row << '\n';
-  ++rows_;
-  check_stream("rows");
+  finish_row(row);
 }
 
 void CsvRecorder::write_truth(double host_time_s, std::uint16_t sequence, const p::PlantTruth& t) {
@@ -173,31 +162,26 @@ void CsvRecorder::write_truth(double host_time_s, std::uint16_t sequence, const 
   std::string row = start_row(host_time_s, "plant_truth", sequence, t.time_us);
   pad_to(row, kState, kTruthBase);
   for (const p::FingerTruth& f : t.fingers) {
-    row += ',';
     put_float(row, f.reference_force_n);
-    row += ',';
     put_float(row, f.true_force_n);
-    row += ',';
     put_float(row, f.true_position_mm);
-    row += ',';
     put_int(row, static_cast<unsigned>(f.in_contact));
   }
   pad_to(row, kEventKind, kColumnCount);
-  out_ << row << '\n';
-  ++rows_;
-  check_stream("rows");
+  finish_row(row);
 }
 
 void CsvRecorder::write_event(double host_time_s, std::uint16_t sequence, const p::Event& e) {
   if (!out_.is_open()) return;
   std::string row = start_row(host_time_s, "event", sequence, e.time_us);
   pad_to(row, kState, kEventKind);
-  row += ',';
   put_int(row, static_cast<unsigned>(e.kind));
-  row += ',';
   put_int(row, static_cast<unsigned>(e.finger));
-  row += ',';
   put_int(row, e.code);
+  finish_row(row);
+}
+
+void CsvRecorder::finish_row(const std::string& row) {
   out_ << row << '\n';
   ++rows_;
   check_stream("rows");

@@ -61,6 +61,7 @@ class CsvRecorder {
 
  private:
   void check_stream(const char* what);
+  void finish_row(const std::string& row);  // writes it, counts it, checks the stream
   std::ofstream out_;
   std::string path_;
   std::uint64_t rows_ = 0;

@@ -1,6 +1,6 @@
 // QEMU's stm32vldiscovery (an STM32F100RB: Cortex-M3, 128 KB flash at
 // 0x08000000, 8 KB RAM at 0x20000000, a fixed 24 MHz clock; DESIGN.md §4):
-// the addresses the QEMU image touches. RCC and GPIO are stubs in QEMU
+// the addresses the QEMU image touches. QEMU does not emulate RCC or GPIO
 // (writes ignored, reads 0): the image writes them as a board would need but
 // never waits on one of their flags.
 #pragma once
