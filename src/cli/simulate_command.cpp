@@ -110,19 +110,31 @@ int run_simulate(const SimulateOptions& o) {
     }
     const experiment::GraspEstimates estimates = experiment::estimate_grasp(tables, run);
     nlohmann::json est = nlohmann::json::array();
+    sensing::ObjectEstimate per_finger[twin::kFingerCount];
     for (int i = 0; i < twin::kFingerCount; ++i) {
       const experiment::EstimateSample& e = estimates.back()[static_cast<size_t>(i)];
-      est.push_back({{"finger", i + 1},
-                     {"contact", e.contact},
-                     {"force_n", e.model.force_n},
-                     {"position_s_mm", e.model.position_s_mm},
-                     {"node", e.model.node_id},
-                     {"object_levels", e.object.levels},
-                     {"object_compliance_mm_per_n", e.object.compliance_mm_per_n},
-                     {"object_compliance_sigma_mm_per_n", e.object.sigma_mm_per_n},
-                     {"object_stiffness_n_per_mm", sensing::object_stiffness_n_per_mm(e.object)}});
+      per_finger[i] = e.object;
+      est.push_back(
+          {{"finger", i + 1},
+           {"contact", e.contact},
+           {"force_n", e.model.force_n},
+           {"position_s_mm", e.model.position_s_mm},
+           {"node", e.model.node_id},
+           {"object_levels", e.object.levels},
+           {"object_compliance_mm_per_n", e.object.compliance_mm_per_n},
+           {"object_compliance_sigma_mm_per_n", e.object.sigma_mm_per_n},
+           {"object_total_sigma_mm_per_n", sensing::object_total_sigma_mm_per_n(e.object)},
+           {"object_stiffness_n_per_mm", sensing::object_stiffness_n_per_mm(e.object)}});
     }
     j["estimate"] = est;
+    // The object as the studio shows it: the fingers combined.
+    const sensing::ObjectEstimate object =
+        sensing::combine_object_estimates(per_finger, twin::kFingerCount);
+    j["estimate_object"] = {{"levels", object.levels},
+                            {"compliance_mm_per_n", object.compliance_mm_per_n},
+                            {"compliance_sigma_mm_per_n", object.sigma_mm_per_n},
+                            {"total_sigma_mm_per_n", sensing::object_total_sigma_mm_per_n(object)},
+                            {"stiffness_n_per_mm", sensing::object_stiffness_n_per_mm(object)}};
   }
   if (o.json) {
     std::cout << j.dump(2) << "\n";
@@ -173,6 +185,19 @@ int run_simulate(const SimulateOptions& o) {
       std::printf("  %6d %10.4f %12.3f %5d %26s %22s\n", e["finger"].get<int>(),
                   e["force_n"].get<double>(), e["position_s_mm"].get<double>(),
                   e["node"].get<int>(), compliance, stiffness);
+    }
+    const nlohmann::json& object = j["estimate_object"];
+    if (object["levels"].get<int>() > 0) {
+      const double k = object["stiffness_n_per_mm"].get<double>();
+      const double c = object["compliance_mm_per_n"].get<double>();
+      const double sigma = object["total_sigma_mm_per_n"].get<double>();
+      if (k > 0.0) {
+        std::printf("  the object (fingers combined): %.4f +- %.4f mm/N, %.2f N/mm\n", c, sigma, k);
+      } else {
+        std::printf(
+            "  the object (fingers combined): %.4f +- %.4f mm/N, rigid (stiffer than %.0f N/mm)\n",
+            c, sigma, 1.0 / ((c > 0.0 ? c : 0.0) + 2.0 * sigma));
+      }
     }
   }
   if (!o.csv_path.empty()) std::printf("wrote %s\n", o.csv_path.c_str());

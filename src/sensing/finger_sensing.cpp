@@ -494,10 +494,17 @@ ObjectEstimate combine_object_estimates(const ObjectEstimate* estimates, int cou
   return out;
 }
 
+float object_total_sigma_mm_per_n(const ObjectEstimate& e) {
+  const float relative = kObjectModelRelativeSigma * e.compliance_mm_per_n;
+  return std::sqrt(e.sigma_mm_per_n * e.sigma_mm_per_n +
+                   kObjectModelSigmaMmPerN * kObjectModelSigmaMmPerN + relative * relative);
+}
+
 float object_stiffness_n_per_mm(const ObjectEstimate& e) {
   if (e.levels == 0) return 0.0f;
-  const float floor = e.sigma_mm_per_n * 2.0f > 1e-4f ? e.sigma_mm_per_n * 2.0f : 1e-4f;
-  return e.compliance_mm_per_n > floor ? 1.0f / e.compliance_mm_per_n : 0.0f;
+  return e.compliance_mm_per_n > 2.0f * object_total_sigma_mm_per_n(e)
+             ? 1.0f / e.compliance_mm_per_n
+             : 0.0f;
 }
 
 namespace {

@@ -2,6 +2,7 @@
 // a message on stderr for bad input.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cstdio>
@@ -19,7 +20,9 @@ struct CliRun {
 };
 
 CliRun run(const std::string& args) {
-  const std::string err_path = ::testing::TempDir() + "/ropegrip_cli_stderr.txt";
+  // One file per test process: ctest runs the tests side by side.
+  const std::string err_path =
+      ::testing::TempDir() + "/ropegrip_cli_stderr_" + std::to_string(::getpid()) + ".txt";
   const std::string command = std::string(ROPEGRIP_EXE) + " " + args + " 2>" + err_path;
   CliRun r;
   FILE* pipe = popen(command.c_str(), "r");
@@ -128,6 +131,25 @@ TEST(Cli, SimulateWritesOneCsvRowPerTick) {
   for (std::string line; std::getline(in, line);) ++rows;
   EXPECT_EQ(rows, j["ticks"].get<size_t>());
   EXPECT_GT(j["fingers"][0]["final_force_n"].get<double>(), 9.9);
+}
+
+TEST(Cli, SimulateEstimateSaysTheObjectsStiffness) {
+  // A 5 N/mm object: each finger's estimate and the fingers combined.
+  const CliRun r =
+      run("simulate --diameter-mm 90 --contact-node 13 --seed 3 --estimate "
+          "--object-stiffness-n-per-mm 5 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["estimate"].size(), 3u);
+  const auto& object = j["estimate_object"];
+  EXPECT_NEAR(object["stiffness_n_per_mm"].get<double>(), 5.0, 0.5);
+  EXPECT_GT(object["total_sigma_mm_per_n"].get<double>(),
+            object["compliance_sigma_mm_per_n"].get<double>());
+  // A rigid one, in text.
+  const CliRun rigid = run("simulate --diameter-mm 90 --contact-node 13 --seed 3 --estimate");
+  ASSERT_EQ(rigid.status, 0) << rigid.err;
+  EXPECT_NE(rigid.out.find("the object (fingers combined):"), std::string::npos) << rigid.out;
+  EXPECT_NE(rigid.out.find("rigid (stiffer than"), std::string::npos) << rigid.out;
 }
 
 TEST(Cli, CalibrateFitsTheModulusFromSimulatedLogsAndWritesACheckedConfig) {

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 
 #include "ropegrip/experiment/experiment.hpp"
 #include "ropegrip/sensing/offline/table_generator.hpp"
@@ -67,6 +68,21 @@ TEST(ObjectStiffness, SoftObjectsWithinTenPercentAndFirmOnesToldApart) {
     EXPECT_NEAR(f.compliance_mm_per_n, 0.5, 0.05);
   for (const sensing::ObjectEstimate& f : medium.fingers)
     EXPECT_NEAR(f.compliance_mm_per_n, 0.2, 0.03);
+}
+
+TEST(ObjectStiffness, JudgedAgainstTheModelsErrorAsWellAsItsScatter) {
+  // A rigid object read 0.009 ± 0.0035 mm/N in a CI run (2.6 standard
+  // errors of scatter): within the model's error, so rigid.
+  EXPECT_EQ(sensing::object_stiffness_n_per_mm({9, 0.009f, 0.0035f}), 0.0f);
+  // The largest rigid reading of the grid in docs/sensing.md §7.
+  EXPECT_EQ(sensing::object_stiffness_n_per_mm({9, 0.0301f, 0.0043f}), 0.0f);
+  // 20 N/mm and 5 N/mm are resolved.
+  EXPECT_NEAR(sensing::object_stiffness_n_per_mm({9, 0.05f, 0.004f}), 20.0, 1e-3);
+  EXPECT_NEAR(sensing::object_stiffness_n_per_mm({9, 0.2f, 0.01f}), 5.0, 1e-4);
+  // The whole standard error: scatter, floor and relative part in quadrature.
+  EXPECT_NEAR(sensing::object_total_sigma_mm_per_n({9, 0.2f, 0.01f}),
+              std::sqrt(0.01 * 0.01 + 0.015 * 0.015 + 0.016 * 0.016), 1e-6);
+  EXPECT_NEAR(sensing::object_total_sigma_mm_per_n({9, 0.0f, 0.0f}), 0.015, 1e-7);
 }
 
 TEST(ObjectStiffness, CombiningWeighsByTheInverseVariance) {

@@ -45,9 +45,21 @@ struct ObjectEstimate {
   float sigma_mm_per_n = 0.0f;  // its standard error
 };
 
+// What the fit's own standard error does not hold: the rigid tables' error
+// for an object that is not the tables' circle or touches near the base. A
+// standard error of kObjectModelSigmaMmPerN plus kObjectModelRelativeSigma
+// of the compliance, from the twin grid in docs/sensing.md §7 (twice it
+// covers every rigid-object reading there, up to 0.030 mm/N).
+constexpr float kObjectModelSigmaMmPerN = 0.015f;
+constexpr float kObjectModelRelativeSigma = 0.08f;
+
+// The whole standard error of a compliance estimate: its scatter and the
+// model's error (above), in quadrature.
+float object_total_sigma_mm_per_n(const ObjectEstimate& e);
+
 // Stiffness from a compliance estimate: 1 / compliance, or 0 (rigid, or
 // stiffer than the estimate can resolve) when the compliance is not clearly
-// above zero (less than twice its standard error or 1e-4 mm/N).
+// above zero (not more than twice its whole standard error).
 float object_stiffness_n_per_mm(const ObjectEstimate& e);
 
 // One object under several fingers: the inverse-variance weighted mean of

@@ -242,19 +242,19 @@ std::string describe_object(const Sample& sample) {
   const sensing::ObjectEstimate e = sensing::combine_object_estimates(per_finger, n);
   if (e.levels == 0) return "–";
   const float k = sensing::object_stiffness_n_per_mm(e);
+  // The fingers' scatter and the model's error (docs/sensing.md §7).
+  const float sigma = sensing::object_total_sigma_mm_per_n(e);
   char text[96];
   if (k > 0.0f) {
     std::snprintf(text, sizeof text, "%.2f N/mm ± %.0f %%", static_cast<double>(k),
-                  100.0 * static_cast<double>(e.sigma_mm_per_n / e.compliance_mm_per_n));
+                  100.0 * static_cast<double>(sigma / e.compliance_mm_per_n));
   } else {
-    // Not told from rigid: at most C + 2σ of give per newton.
-    const float bound = e.compliance_mm_per_n + 2.0f * e.sigma_mm_per_n;
-    if (bound > 0.0f) {
-      std::snprintf(text, sizeof text, "rigid (stiffer than %.0f N/mm)",
-                    static_cast<double>(1.0f / bound));
-    } else {
-      std::snprintf(text, sizeof text, "rigid");
-    }
+    // Not told from rigid: at most C + 2σ of give per newton (C below zero
+    // is noise or bias, not more than rigid).
+    const float bound =
+        (e.compliance_mm_per_n > 0.0f ? e.compliance_mm_per_n : 0.0f) + 2.0f * sigma;
+    std::snprintf(text, sizeof text, "rigid (stiffer than %.0f N/mm)",
+                  static_cast<double>(1.0f / bound));
   }
   return text;
 }

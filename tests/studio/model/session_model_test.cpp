@@ -141,7 +141,8 @@ TEST(SessionModel, DescribesTheObjectFromTheFingersEstimates) {
   t.time_us += 1000;
   m.add_telemetry(t);
   EXPECT_EQ(m.samples().back().fingers[0].object_compliance_mm_per_n, 0.2f);
-  EXPECT_EQ(describe_object(m.samples().back()), "5.00 N/mm ± 7 %");
+  // ± the whole standard error: √(0.0141² + 0.015² + (0.08 · 0.2)²) = 0.026.
+  EXPECT_EQ(describe_object(m.samples().back()), "5.00 N/mm ± 13 %");
   // Rigid: a compliance within its noise of zero.
   for (int i = 0; i < 2; ++i) {
     t.fingers[static_cast<std::size_t>(i)].object_compliance_mm_per_n = 0.001f;
@@ -149,7 +150,17 @@ TEST(SessionModel, DescribesTheObjectFromTheFingersEstimates) {
   }
   t.time_us += 1000;
   m.add_telemetry(t);
-  EXPECT_EQ(describe_object(m.samples().back()), "rigid (stiffer than 150 N/mm)");
+  // At most 0.001 + 2 · 0.0153 mm/N of give: stiffer than 32 N/mm.
+  EXPECT_EQ(describe_object(m.samples().back()), "rigid (stiffer than 32 N/mm)");
+  // Clearly above its own scatter (0.009 ± 0.0035, as a CI run read a rigid
+  // object) but not above the model's error: still rigid.
+  for (int i = 0; i < 2; ++i) {
+    t.fingers[static_cast<std::size_t>(i)].object_compliance_mm_per_n = 0.009f;
+    t.fingers[static_cast<std::size_t>(i)].object_sigma_mm_per_n = 0.005f;
+  }
+  t.time_us += 1000;
+  m.add_telemetry(t);
+  EXPECT_EQ(describe_object(m.samples().back()), "rigid (stiffer than 25 N/mm)");
   // A finger out of contact does not count.
   t.fingers[0].contact = 0;
   t.fingers[1].contact = 0;
