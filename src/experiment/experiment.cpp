@@ -159,6 +159,7 @@ ExperimentResult run_experiment(const model::GripperConfig& config, const Experi
       // Each case its own draw of hidden departures, reproducible from the seed.
       grasp.seed = o.seed * 1000003ull + k;
       grasp.modulus_error = o.modulus_error;
+      grasp.pulley_radius_error = o.pulley_radius_error;
       grasp.object_stiffness_n_per_mm = o.object_stiffness_n_per_mm;
       try {
         c.run = twin::simulate_grasp(estimator_config, grasp);

@@ -46,8 +46,7 @@ struct GripperTwin::Finger {
         rope_term(rope, mesh),
         contact(design.geometry, mesh, 0.5 * design.config.finger.flank_thickness_mm,
                 design.config.twin.rigid_contact_stiffness_n_per_mm),
-        angle(design.config.sensor, design.config.rope.pulley_radius_mm, t.sensor_offset_counts,
-              sensor_seed),
+        angle(design.config.sensor, t.pulley_radius_mm, t.sensor_offset_counts, sensor_seed),
         reference(design.config.twin.reference_noise_n, reference_seed),
         zero_load(Eigen::VectorXd::Zero(frame.dof_count)),
         q_last(Eigen::VectorXd::Zero(frame.dof_count)),
@@ -114,6 +113,10 @@ GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& gr
     throw std::invalid_argument("modulus error " + fmt(grasp.modulus_error) +
                                 ": expected a fraction in (-0.9, 10)");
   }
+  if (!(grasp.pulley_radius_error > -0.5 && grasp.pulley_radius_error < 0.5)) {
+    throw std::invalid_argument("pulley radius error " + fmt(grasp.pulley_radius_error) +
+                                ": expected a fraction in (-0.5, 0.5)");
+  }
   if (!(grasp.object_stiffness_n_per_mm >= 0.0) ||
       !std::isfinite(grasp.object_stiffness_n_per_mm)) {
     throw std::invalid_argument("object stiffness " + fmt(grasp.object_stiffness_n_per_mm) +
@@ -139,6 +142,8 @@ GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& gr
     t.pivot_radius_mm = config.linkage.pivot_radius_mm + tw.pivot_spread_mm * draw.gaussian();
     t.sensor_offset_counts =
         tw.sensor_offset_counts + tw.sensor_offset_spread_counts * draw.gaussian();
+    // Not drawn: the seed's other draws stay as they were.
+    t.pulley_radius_mm = config.rope.pulley_radius_mm * (1.0 + grasp.pulley_radius_error);
     const std::uint64_t sensor_seed = draw.next_u64();
     const std::uint64_t reference_seed = draw.next_u64();
     fingers_.push_back(std::make_unique<Finger>(design_, t, sensor_seed, reference_seed));

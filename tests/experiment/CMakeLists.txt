@@ -1,3 +1,5 @@
 ropegrip_test(experiment_test SOURCES experiment_test.cpp DEPS ropegrip_experiment)
 ropegrip_test(experiment_object_stiffness_test SOURCES object_stiffness_test.cpp
   DEPS ropegrip_experiment ropegrip_sensing_offline)
+ropegrip_test(experiment_pulley_radius_test SOURCES pulley_radius_test.cpp
+  DEPS ropegrip_experiment ropegrip_sensing_offline)

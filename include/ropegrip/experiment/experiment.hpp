@@ -19,12 +19,15 @@ namespace ropegrip::experiment {
 struct ExperimentOptions {
   std::vector<double> diameters_mm{80.0, 90.0, 100.0};
   std::vector<int> nodes{11, 13, 14};
-  double modulus_error = 0.0;  // twin E = config E · (1 + modulus_error)
+  double modulus_error = 0.0;        // twin E = config E · (1 + modulus_error)
+  double pulley_radius_error = 0.0;  // twin pulley radius = config's · (1 + error)
   std::uint64_t seed = 1;
   double final_force_n = 0.0;              // > 0: overrides grasp.final_force_n
   double noise_lsb = -1.0;                 // >= 0: overrides sensor.noise_lsb (the twin's)
   double object_stiffness_n_per_mm = 0.0;  // 0: rigid
   int threads = 2;
+  // calibration::calibrate_experiment: also fit the rope's pulley radius.
+  bool calibrate_pulley_radius = false;
 };
 
 // What the estimator said at one tick, per finger, for both methods.

@@ -33,6 +33,10 @@ struct GraspCase {
   double contact_s_mm = -1.0;
   std::uint64_t seed = 1;
   double modulus_error = 0.0;  // twin E = config E · (1 + modulus_error)
+  // The rope's effective radius on the pulley (the rope's own thickness, how
+  // it seats in the groove) against the config's: twin radius = config
+  // radius · (1 + pulley_radius_error). The sensor turns less per mm of rope.
+  double pulley_radius_error = 0.0;
   // > 0: the object's surface under each finger sits on a spring of this
   // stiffness in series with the finger (gives way F/k); 0: rigid.
   double object_stiffness_n_per_mm = 0.0;
@@ -67,6 +71,7 @@ struct FingerTruth {
   double modulus_mpa = 0.0;
   double pivot_radius_mm = 0.0;
   double sensor_offset_counts = 0.0;
+  double pulley_radius_mm = 0.0;
 };
 
 class GripperTwin {

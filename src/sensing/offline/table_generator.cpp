@@ -335,6 +335,23 @@ SensingTables build_sensing_tables(const model::GripperConfig& config,
   return t;
 }
 
+SensingTables with_pulley_radius_factor(const SensingTables& tables, double radius_factor) {
+  if (!(radius_factor >= 0.5 && radius_factor <= 2.0)) {
+    throw std::invalid_argument("pulley radius factor " + std::to_string(radius_factor) +
+                                ": expected 0.5 … 2");
+  }
+  SensingTables t = tables;
+  const float counts_factor = static_cast<float>(1.0 / radius_factor);
+  t.counts_per_rope_mm *= counts_factor;
+  for (int k = 0; k < t.level_count; ++k) t.level_counts[k] *= counts_factor;
+  const TablesCheck check = check_tables(t);
+  if (check.status != TablesStatus::kOk) {
+    throw std::invalid_argument("pulley radius factor " + std::to_string(radius_factor) +
+                                ": the tables fail their check at " + check.field);
+  }
+  return t;
+}
+
 std::vector<std::uint8_t> tables_blob(const SensingTables& tables) {
   std::vector<std::uint8_t> blob(tables_blob_size());
   std::size_t written = 0;

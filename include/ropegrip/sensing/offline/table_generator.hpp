@@ -30,6 +30,16 @@ struct TableOptions {
 SensingTables build_sensing_tables(const model::GripperConfig& config,
                                    const TableOptions& options = {});
 
+// The same finger's tables read through a pulley whose effective radius is
+// `radius_factor` times the one they were built for: every response stays at
+// its rope length, and the ADC counts it shows there are divided by the
+// factor (level_counts, counts_per_rope_mm; the noise and the threshold are
+// the sensor's own). What a full rebuild at that radius tabulates, at its
+// own levels, in a microsecond instead of seconds: the calibration searches
+// the radius with it (docs/calibration.md). Throws std::invalid_argument for
+// a factor outside 0.5 … 2.
+SensingTables with_pulley_radius_factor(const SensingTables& tables, double radius_factor);
+
 std::vector<std::uint8_t> tables_blob(const SensingTables& tables);
 // The aggregate initializer `{…}` of these tables (exact hex floats).
 std::string tables_initializer(const SensingTables& tables);
