@@ -289,38 +289,116 @@ Pass estimate_all(const sensing::SensingTables& tables, const std::vector<Record
 
 }  // namespace
 
+namespace {
+
+// Σ (F_ref − a·F̂)² at the best a for this pass (a = Σ F_ref / Σ F̂, the fit's
+// own rule).
+double scaled_residual(const Pass& p) {
+  const double a = p.sum_f > 0.0 ? p.sum_r / p.sum_f : 1.0;
+  return p.sum_rr - 2.0 * a * p.sum_rf + a * a * p.sum_ff;
+}
+
+void require_samples(const Pass& pass) {
+  if (pass.n < 50 || pass.sum_ff <= 0.0) {
+    throw std::invalid_argument("calibration: " + std::to_string(pass.n) +
+                                " samples in contact above 5 % of the reference peak, "
+                                "expected at least 50 (grasps without contact?)");
+  }
+}
+
+// Golden-section search of the pulley radius factor on [lo, hi] for the
+// least scaled residual, to 2·10⁻⁴ in the factor.
+double search_pulley_factor(const sensing::SensingTables& tables,
+                            const std::vector<RecordedGrasp>& grasps, double lo, double hi) {
+  const double ratio = 0.5 * (std::sqrt(5.0) - 1.0);
+  auto cost = [&](double b) {
+    return scaled_residual(estimate_all(sensing::with_pulley_radius_factor(tables, b), grasps));
+  };
+  double x1 = hi - ratio * (hi - lo), x2 = lo + ratio * (hi - lo);
+  double c1 = cost(x1), c2 = cost(x2);
+  while (hi - lo > 2e-4) {
+    if (c1 <= c2) {
+      hi = x2;
+      x2 = x1;
+      c2 = c1;
+      x1 = hi - ratio * (hi - lo);
+      c1 = cost(x1);
+    } else {
+      lo = x1;
+      x1 = x2;
+      c1 = c2;
+      x2 = lo + ratio * (hi - lo);
+      c2 = cost(x2);
+    }
+  }
+  return c1 <= c2 ? x1 : x2;
+}
+
+// Standard error of the pulley factor from the residual's curvature about
+// the fit, 2·R_min / ((m − 2)·R''), with m the finger grasps: the samples of
+// one finger's grasp are correlated in time, so each grasp counts as one
+// observation, not its hundreds of ticks. R'' by central differences over
+// ±1 %, wide enough to step over the estimate's discrete jumps.
+double pulley_stderr(const sensing::SensingTables& tables, const std::vector<RecordedGrasp>& grasps,
+                     double pulley) {
+  const double h = 0.01;
+  const Pass mid = estimate_all(sensing::with_pulley_radius_factor(tables, pulley), grasps);
+  const double r0 = scaled_residual(mid);
+  const double rm =
+      scaled_residual(estimate_all(sensing::with_pulley_radius_factor(tables, pulley - h), grasps));
+  const double rp =
+      scaled_residual(estimate_all(sensing::with_pulley_radius_factor(tables, pulley + h), grasps));
+  const double curvature = (rp - 2.0 * r0 + rm) / (h * h);
+  const double m = static_cast<double>(mid.finger_factors.size());
+  if (!(curvature > 0.0) || m < 3.0) return std::numeric_limits<double>::quiet_NaN();
+  return std::sqrt(2.0 * r0 / ((m - 2.0) * curvature));
+}
+
+}  // namespace
+
 ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
-                       int threads, sensing::TableOptions table_options) {
+                       int threads, sensing::TableOptions table_options, bool fit_pulley_radius) {
   table_options.threads = threads;
   if (grasps.empty()) throw std::invalid_argument("calibration: no grasps given");
   ModulusFit fit;
   model::GripperConfig current = config;
   const double e0 = config.material.youngs_modulus_mpa;
   double factor = 1.0;
+  double pulley = 1.0;
   Pass pass;
-  for (int it = 0; it < 5; ++it) {
+  for (int it = 0; it < 6; ++it) {
     current.material.youngs_modulus_mpa = e0 * factor;
-    pass = estimate_all(sensing::build_sensing_tables(current, table_options), grasps);
-    if (pass.n < 50 || pass.sum_ff <= 0.0) {
-      throw std::invalid_argument("calibration: " + std::to_string(pass.n) +
-                                  " samples in contact above 5 % of the reference peak, "
-                                  "expected at least 50 (grasps without contact?)");
-    }
+    const sensing::SensingTables tables = sensing::build_sensing_tables(current, table_options);
     if (it == 0) {
+      pass = estimate_all(tables, grasps);
+      require_samples(pass);
       fit.rms_residual_before_n = std::sqrt(pass.sq_residual / static_cast<double>(pass.n));
       fit.mean_rel_before = pass.rel / static_cast<double>(pass.n);
     }
+    double pulley_step = 1.0;
+    if (fit_pulley_radius) {
+      const double found = it == 0
+                               ? search_pulley_factor(tables, grasps, 0.8, 1.25)
+                               : search_pulley_factor(tables, grasps, pulley * 0.97, pulley * 1.03);
+      pulley_step = found / pulley;
+      pulley = found;
+    }
+    if (it > 0 || fit_pulley_radius)
+      pass = estimate_all(sensing::with_pulley_radius_factor(tables, pulley), grasps);
+    require_samples(pass);
     // The ratio of the sums, not the least-squares slope Σ F_ref F̂ / Σ F̂²:
     // the estimate's own scatter would bias that slope low (errors in
     // variables); zero-mean errors in either force leave the ratio alone.
     const double step = pass.sum_r / pass.sum_f;
     fit.iterations = it + 1;
     factor *= step;
-    if (std::fabs(step - 1.0) < 1e-4) break;
+    if (std::fabs(step - 1.0) < 1e-4 && std::fabs(pulley_step - 1.0) < 5e-4) break;
   }
   // The residuals after the last scale step, from the last estimate.
   current.material.youngs_modulus_mpa = e0 * factor;
-  pass = estimate_all(sensing::build_sensing_tables(current, table_options), grasps);
+  const sensing::SensingTables tables = sensing::with_pulley_radius_factor(
+      sensing::build_sensing_tables(current, table_options), pulley);
+  pass = estimate_all(tables, grasps);
   fit.factor = factor;
   fit.modulus_mpa = e0 * factor;
   fit.samples = pass.n;
@@ -330,6 +408,10 @@ ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<Rec
   fit.finger_factors.clear();
   for (double a : pass.finger_factors) fit.finger_factors.push_back(a * factor);
   fit.factor_stderr = mean_stderr(fit.finger_factors);
+  fit.pulley_radius_fitted = fit_pulley_radius;
+  fit.pulley_radius_factor = pulley;
+  fit.pulley_radius_mm = config.rope.pulley_radius_mm * pulley;
+  if (fit_pulley_radius) fit.pulley_radius_factor_stderr = pulley_stderr(tables, grasps, pulley);
   return fit;
 }
 
@@ -418,6 +500,7 @@ ModulusFit fit_modulus_known_stiffness(const model::GripperConfig& config,
   }
   fit.factor = factor;
   fit.modulus_mpa = e0 * factor;
+  fit.pulley_radius_mm = config.rope.pulley_radius_mm;
   fit.object_stiffness_n_per_mm = k;
   fit.samples = static_cast<long>(estimates.size());
   // Per finger and grasp, from the last tables (at the E before the last step).
@@ -481,8 +564,18 @@ std::string describe_fit(const ModulusFit& fit, const model::GripperConfig& conf
   } else {
     out << "no reference force in the logs: no residuals to show\n";
   }
-  out << "sensor offsets need no fit (each grasp's free baseline removes them); rope slack is not "
-         "fitted\n";
+  if (fit.pulley_radius_fitted) {
+    std::snprintf(line, sizeof line,
+                  "pulley radius (the rope's effective radius): %.4f mm -> %.4f mm (factor %.4f, "
+                  "standard error %.4f)\n",
+                  config.rope.pulley_radius_mm, fit.pulley_radius_mm, fit.pulley_radius_factor,
+                  fit.pulley_radius_factor_stderr);
+    out << line;
+  } else {
+    out << "pulley radius: as in the config (not fitted; --fit-pulley-radius fits it)\n";
+  }
+  out << "sensor offsets need no fit (each grasp's free baseline removes them); rope slack is "
+         "taken up by the rope's spring (docs/calibration.md)\n";
   return out.str();
 }
 
@@ -503,33 +596,62 @@ std::string calibrated_config_text(const std::string& config_text, const std::st
                   "%.4f x the previous value, standard error %.4f.",
                   fit.finger_factors.size(), fit.samples, fit.factor, fit.factor_stderr);
   }
+  // The keys to set, each on a line of its own in its section.
+  struct Key {
+    const char* section;
+    const char* name;
+    std::string value;
+    std::string note;
+    bool replaced = false;
+  };
+  std::vector<Key> keys;
+  keys.push_back({"[material]", "youngs_modulus_mpa", value, note});
+  if (fit.pulley_radius_fitted) {
+    char radius[64];
+    std::snprintf(radius, sizeof radius, "%.4f", fit.pulley_radius_mm);
+    char radius_note[256];
+    std::snprintf(radius_note, sizeof radius_note,
+                  "# Calibrated by `ropegrip calibrate --fit-pulley-radius`: %.4f x the previous "
+                  "value, standard error %.4f.",
+                  fit.pulley_radius_factor, fit.pulley_radius_factor_stderr);
+    keys.push_back({"[rope]", "pulley_radius_mm", radius, radius_note});
+  }
   std::istringstream in(config_text);
   std::ostringstream out;
   std::string line;
   std::string section;
-  bool replaced = false;
   while (std::getline(in, line)) {
     std::string trimmed = line;
     trimmed.erase(0, trimmed.find_first_not_of(" \t"));
     if (!trimmed.empty() && trimmed[0] == '[') section = trimmed.substr(0, trimmed.find(']') + 1);
-    if (!replaced && section == "[material]" && trimmed.rfind("youngs_modulus_mpa", 0) == 0 &&
-        trimmed.find('=') != std::string::npos) {
-      out << note << "\n"
-          << "youngs_modulus_mpa = " << value << "\n";
-      replaced = true;
-      continue;
+    bool written = false;
+    for (Key& k : keys) {
+      // The name, then (after blanks) '=': not a longer key that starts alike.
+      const std::size_t after = std::string(k.name).size();
+      const std::size_t equals = trimmed.find_first_not_of(" \t", after);
+      if (!k.replaced && section == k.section && trimmed.rfind(k.name, 0) == 0 &&
+          equals != std::string::npos && trimmed[equals] == '=') {
+        out << k.note << "\n" << k.name << " = " << k.value << "\n";
+        k.replaced = true;
+        written = true;
+        break;
+      }
     }
-    out << line << "\n";
+    if (!written) out << line << "\n";
   }
-  if (!replaced) {
-    throw std::invalid_argument(source +
-                                ": no 'youngs_modulus_mpa = …' line in its [material] section to "
-                                "update (write the key on a line of its own)");
+  for (const Key& k : keys) {
+    if (!k.replaced) {
+      throw std::invalid_argument(source + ": no '" + k.name + " = …' line in its " + k.section +
+                                  " section to update (write the key on a line of its own)");
+    }
   }
   const std::string text = out.str();
   const model::GripperConfig check = model::parse_gripper_config(text, source + " (calibrated)");
   if (std::fabs(check.material.youngs_modulus_mpa - std::stod(value)) > 1e-9)
     throw std::logic_error("calibrated config: the modulus did not round-trip");
+  if (fit.pulley_radius_fitted &&
+      std::fabs(check.rope.pulley_radius_mm - std::stod(keys.back().value)) > 1e-9)
+    throw std::logic_error("calibrated config: the pulley radius did not round-trip");
   return text;
 }
 
@@ -551,15 +673,17 @@ CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
       g.contact_node = node;
       g.seed = o.seed * 1000003ull + 500000ull + k++;  // not one of the experiment's draws
       g.modulus_error = o.modulus_error;
+      g.pulley_radius_error = o.pulley_radius_error;
       g.object_stiffness_n_per_mm = o.object_stiffness_n_per_mm;
       grasps.push_back(recorded_grasp(
           twin::simulate_grasp(twin_config, g),
           "calibration grasp D" + std::to_string(d) + " node " + std::to_string(node)));
     }
   }
-  out.fit = fit_modulus(twin_config, grasps, o.threads);
+  out.fit = fit_modulus(twin_config, grasps, o.threads, {}, o.calibrate_pulley_radius);
   model::GripperConfig calibrated = twin_config;
   calibrated.material.youngs_modulus_mpa = out.fit.modulus_mpa;
+  calibrated.rope.pulley_radius_mm = out.fit.pulley_radius_mm;
   sensing::TableOptions options;
   options.threads = o.threads;
   const sensing::SensingTables tables = sensing::build_sensing_tables(calibrated, options);

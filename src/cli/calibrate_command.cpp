@@ -23,9 +23,10 @@ int run_calibrate(const CalibrateOptions& o) {
                                                              ? calibration::Reference::kOptional
                                                              : calibration::Reference::kRequired));
     }
-    fit = reference_free ? calibration::fit_modulus_known_stiffness(
-                               config, grasps, o.object_stiffness_n_per_mm, o.threads)
-                         : calibration::fit_modulus(config, grasps, o.threads);
+    fit = reference_free
+              ? calibration::fit_modulus_known_stiffness(config, grasps,
+                                                         o.object_stiffness_n_per_mm, o.threads)
+              : calibration::fit_modulus(config, grasps, o.threads, {}, o.fit_pulley_radius);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
@@ -67,6 +68,14 @@ int run_calibrate(const CalibrateOptions& o) {
     for (const char* key : {"rms_residual_before_n", "rms_residual_after_n",
                             "mean_rel_error_before", "mean_rel_error_after"}) {
       if (!std::isfinite(doc[key].get<double>())) doc[key] = nullptr;
+    }
+    if (fit.pulley_radius_fitted) {
+      doc["config_pulley_radius_mm"] = config.rope.pulley_radius_mm;
+      doc["pulley_radius_mm"] = fit.pulley_radius_mm;
+      doc["pulley_radius_factor"] = fit.pulley_radius_factor;
+      doc["pulley_radius_factor_stderr"] = fit.pulley_radius_factor_stderr;
+      if (!std::isfinite(fit.pulley_radius_factor_stderr))
+        doc["pulley_radius_factor_stderr"] = nullptr;
     }
     if (fit.object_stiffness_n_per_mm > 0.0)
       doc["object_stiffness_n_per_mm"] = fit.object_stiffness_n_per_mm;

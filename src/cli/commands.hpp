@@ -49,6 +49,7 @@ struct SimulateOptions {
   int contact_node = 0;
   std::uint64_t seed = 1;
   double modulus_error = 0.0;
+  double pulley_radius_error = 0.0;
   double object_stiffness_n_per_mm = 0.0;
   std::string csv_path;
   bool estimate = false;           // also run the firmware's sensing on the grasp
@@ -62,6 +63,7 @@ struct ExperimentOptions {
   std::vector<double> diameters_mm{80.0, 90.0, 100.0};
   std::vector<int> nodes{11, 13, 14};
   double modulus_error = 0.0;
+  double pulley_radius_error = 0.0;
   std::uint64_t seed = 1;
   double final_force_n = 0.0;  // > 0: overrides grasp.final_force_n
   double noise_lsb = -1.0;     // >= 0: overrides sensor.noise_lsb
@@ -69,6 +71,7 @@ struct ExperimentOptions {
   int threads = 2;
   bool json = false;
   bool calibrate = false;
+  bool fit_pulley_radius = false;  // with calibrate
   std::string out_dir;
 };
 int run_experiment(const ExperimentOptions& options);
@@ -78,6 +81,7 @@ struct CalibrateOptions {
   std::vector<std::string> logs;
   std::string out_path;
   double object_stiffness_n_per_mm = 0.0;  // > 0: reference-free, an object of this stiffness
+  bool fit_pulley_radius = false;          // also the rope's effective pulley radius
   int threads = 2;
   bool json = false;
 };

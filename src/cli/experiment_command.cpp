@@ -84,11 +84,13 @@ int run_experiment(const ExperimentOptions& o) {
   options.diameters_mm = o.diameters_mm;
   options.nodes = o.nodes;
   options.modulus_error = o.modulus_error;
+  options.pulley_radius_error = o.pulley_radius_error;
   options.seed = o.seed;
   options.final_force_n = o.final_force_n;
   options.noise_lsb = o.noise_lsb;
   options.object_stiffness_n_per_mm = o.object_stiffness_n_per_mm;
   options.threads = o.threads;
+  options.calibrate_pulley_radius = o.fit_pulley_radius;
   const model::FingerGeometry geometry = model::build_finger_geometry(config);
   for (int node : o.nodes) {
     if (!geometry.is_contact_node(node)) {
@@ -120,6 +122,9 @@ int run_experiment(const ExperimentOptions& o) {
   if (!(o.modulus_error > -0.9 && o.modulus_error < 10.0))
     throw UsageError("--modulus-error " + std::to_string(o.modulus_error) +
                      ": expected a fraction in (-0.9, 10)");
+  if (!(o.pulley_radius_error > -0.5 && o.pulley_radius_error < 0.5))
+    throw UsageError("--pulley-radius-error " + std::to_string(o.pulley_radius_error) +
+                     ": expected a fraction in (-0.5, 0.5)");
   std::filesystem::path out_dir;
   if (!o.out_dir.empty()) {
     out_dir = o.out_dir;
@@ -185,6 +190,7 @@ int run_experiment(const ExperimentOptions& o) {
     json doc = {
         {"config", config.source},
         {"modulus_error", o.modulus_error},
+        {"pulley_radius_error", o.pulley_radius_error},
         {"seed", o.seed},
         {"final_force_n", o.final_force_n > 0.0 ? o.final_force_n : config.grasp.final_force_n},
         {"cases", cases},
@@ -200,6 +206,9 @@ int run_experiment(const ExperimentOptions& o) {
                             {"config_modulus_mpa", config.material.youngs_modulus_mpa},
                             {"diameters_mm", cal->calibration_diameters_mm},
                             {"nodes", cal->calibration_nodes},
+                            {"pulley_radius_fitted", cal->fit.pulley_radius_fitted},
+                            {"pulley_radius_factor", cal->fit.pulley_radius_factor},
+                            {"pulley_radius_mm", cal->fit.pulley_radius_mm},
                             {"samples", cal->fit.samples},
                             {"iterations", cal->fit.iterations},
                             {"seconds", cal->seconds}};
@@ -208,9 +217,10 @@ int run_experiment(const ExperimentOptions& o) {
     return 0;
   }
   std::printf(
-      "ropegrip experiment: %s, modulus error %+.1f %%, seed %llu, %zu grasps x 3 fingers\n",
-      config.source.c_str(), 100.0 * o.modulus_error, static_cast<unsigned long long>(o.seed),
-      r.cases.size());
+      "ropegrip experiment: %s, modulus error %+.1f %%, pulley radius error %+.1f %%, seed %llu, "
+      "%zu grasps x 3 fingers\n",
+      config.source.c_str(), 100.0 * o.modulus_error, 100.0 * o.pulley_radius_error,
+      static_cast<unsigned long long>(o.seed), r.cases.size());
   std::printf(
       "force errors over samples above 5 %% of each finger's peak, against the twin's "
       "true force\n\n");
@@ -238,6 +248,11 @@ int run_experiment(const ExperimentOptions& o) {
         "%.4f +- %.4f x the config's %.3f MPa (%.1f s)\n",
         cal->calibration_diameters_mm.size() * cal->calibration_nodes.size(), cal->fit.modulus_mpa,
         cal->fit.factor, cal->fit.factor_stderr, config.material.youngs_modulus_mpa, cal->seconds);
+    if (cal->fit.pulley_radius_fitted) {
+      std::printf("    pulley radius %.4f mm = %.4f +- %.4f x the config's %.4f mm\n",
+                  cal->fit.pulley_radius_mm, cal->fit.pulley_radius_factor,
+                  cal->fit.pulley_radius_factor_stderr, config.rope.pulley_radius_mm);
+    }
   }
   std::printf("\ntables %.1f s, grasps %.1f s (%d threads)\n", r.tables_seconds, r.grasps_seconds,
               o.threads);

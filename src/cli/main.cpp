@@ -69,6 +69,9 @@ int main(int argc, char** argv) {
   simulate_cmd->add_option("--seed", sim.seed, "seed of the twin's spreads and noise");
   simulate_cmd->add_option("--modulus-error", sim.modulus_error,
                            "twin TPU stiffer than the config by this fraction");
+  simulate_cmd->add_option("--pulley-radius-error", sim.pulley_radius_error,
+                           "twin's rope radius on the pulley larger than the config's by this "
+                           "fraction");
   simulate_cmd->add_option("--object-stiffness-n-per-mm", sim.object_stiffness_n_per_mm,
                            "compliant object (default: rigid)");
   simulate_cmd->add_option("--out", sim.csv_path, "write every control tick as CSV");
@@ -90,6 +93,9 @@ int main(int argc, char** argv) {
   experiment_cmd->add_option("--nodes", exp.nodes, "first-contact nodes")->delimiter(',');
   experiment_cmd->add_option("--modulus-error", exp.modulus_error,
                              "twin TPU stiffer than the config by this fraction");
+  experiment_cmd->add_option("--pulley-radius-error", exp.pulley_radius_error,
+                             "twin's rope radius on the pulley larger than the config's by this "
+                             "fraction");
   experiment_cmd->add_option("--seed", exp.seed, "seed of the twin's spreads and noise");
   experiment_cmd->add_option("--final-force-n", exp.final_force_n, "per-finger force to stop at")
       ->check(CLI::Range(0.1, 100.0));
@@ -103,8 +109,12 @@ int main(int argc, char** argv) {
   experiment_cmd->add_flag("--json", exp.json, "print one JSON document on stdout");
   experiment_cmd->add_option("--out", exp.out_dir,
                              "write each grasp's CSV and the Figs. 7-9 PNGs here");
-  experiment_cmd->add_flag("--calibrate", exp.calibrate,
-                           "also fit the modulus on separate grasps and score again");
+  auto* calibrate_flag = experiment_cmd->add_flag(
+      "--calibrate", exp.calibrate, "also fit the modulus on separate grasps and score again");
+  experiment_cmd
+      ->add_flag("--fit-pulley-radius", exp.fit_pulley_radius,
+                 "with --calibrate: fit the rope's effective pulley radius too")
+      ->needs(calibrate_flag);
 
   cli::CalibrateOptions cal;
   auto* calibrate_cmd = app.add_subcommand(
@@ -119,6 +129,10 @@ int main(int argc, char** argv) {
                    "reference-free: the logs grasp (and hold) an object of this known contact "
                    "stiffness; no reference force needed")
       ->check(CLI::PositiveNumber);
+  calibrate_cmd
+      ->add_flag("--fit-pulley-radius", cal.fit_pulley_radius,
+                 "also fit the rope's effective radius on the pulley (needs the reference force)")
+      ->excludes("--object-stiffness-n-per-mm");
   calibrate_cmd->add_option("--threads", cal.threads, "worker threads")->check(CLI::Range(1, 64));
   calibrate_cmd->add_flag("--json", cal.json, "print one JSON document on stdout");
 

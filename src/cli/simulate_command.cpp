@@ -47,6 +47,7 @@ int run_simulate(const SimulateOptions& o) {
   grasp.contact_node = o.contact_node;
   grasp.seed = o.seed;
   grasp.modulus_error = o.modulus_error;
+  grasp.pulley_radius_error = o.pulley_radius_error;
   grasp.object_stiffness_n_per_mm = o.object_stiffness_n_per_mm;
   const auto start = std::chrono::steady_clock::now();
   twin::GraspRun run;
@@ -67,6 +68,7 @@ int run_simulate(const SimulateOptions& o) {
                {"contact_s_mm", run.contact_s_mm},
                {"seed", o.seed},
                {"modulus_error", o.modulus_error},
+               {"pulley_radius_error", o.pulley_radius_error},
                {"object_stiffness_n_per_mm", o.object_stiffness_n_per_mm}};
   j["object"] = {{"centre_height_mm", run.placement.centre_height_mm},
                  {"contact_angle_deg", model::rad_to_deg(run.placement.contact_angle_rad)},
@@ -94,7 +96,8 @@ int run_simulate(const SimulateOptions& o) {
                        {"hidden",
                         {{"modulus_mpa", t.modulus_mpa},
                          {"pivot_radius_mm", t.pivot_radius_mm},
-                         {"sensor_offset_counts", t.sensor_offset_counts}}}});
+                         {"sensor_offset_counts", t.sensor_offset_counts},
+                         {"pulley_radius_mm", t.pulley_radius_mm}}}});
   }
   j["fingers"] = fingers;
   if (o.estimate) {

@@ -39,6 +39,46 @@ TEST(Calibration, AModulusFifteenPercentOffIsRecoveredAndTheErrorIsBackToTheExac
   EXPECT_EQ(cal.model.size(), off.cases.size());
 }
 
+TEST(Calibration, APulleyRadiusOffIsFittedWithTheModulus) {
+  // The twin's TPU 15 % stiffer and its rope 5 % further out on the pulley:
+  // the modulus alone takes up part of the rope's error (docs/calibration.md
+  // "The pulley radius").
+  const model::GripperConfig config = model::load_preset("paper");
+  experiment::ExperimentOptions o;
+  o.modulus_error = 0.15;
+  o.pulley_radius_error = 0.05;
+  const experiment::ExperimentResult off = experiment::run_experiment(config, o);
+  o.calibrate_pulley_radius = true;
+  const CalibratedExperiment both = calibrate_experiment(config, o, off);
+  o.calibrate_pulley_radius = false;
+  const CalibratedExperiment modulus_only = calibrate_experiment(config, o, off);
+  o.modulus_error = 0.0;
+  o.pulley_radius_error = 0.0;
+  const experiment::ExperimentResult exact = experiment::run_experiment(config, o);
+
+  const double exact_error = exact.model.score().mean_rel_error;
+  const double after = both.model_overall.score().mean_rel_error;
+  std::printf(
+      "modulus %.4f +- %.4f (twin 1.15), pulley radius %.4f +- %.4f (twin 1.05); model error "
+      "%.2f %% -> %.2f %% (modulus alone: %.4f, %.2f %%; exact config %.2f %%)\n",
+      both.fit.factor, both.fit.factor_stderr, both.fit.pulley_radius_factor,
+      both.fit.pulley_radius_factor_stderr, 100.0 * off.model.score().mean_rel_error, 100.0 * after,
+      modulus_only.fit.factor, 100.0 * modulus_only.model_overall.score().mean_rel_error,
+      100.0 * exact_error);
+  EXPECT_TRUE(both.fit.pulley_radius_fitted);
+  EXPECT_NEAR(both.fit.factor, 1.15, 0.02 * 1.15);
+  EXPECT_NEAR(both.fit.pulley_radius_factor, 1.05, 0.02 * 1.05);
+  EXPECT_NEAR(both.fit.pulley_radius_mm, 1.05 * config.rope.pulley_radius_mm,
+              0.02 * 1.05 * config.rope.pulley_radius_mm);
+  EXPECT_GT(both.fit.pulley_radius_factor_stderr, 0.0);
+  EXPECT_LT(both.fit.pulley_radius_factor_stderr, 0.05);
+  EXPECT_LE(after, exact_error + 0.005);
+  // The modulus alone lands further off, and so does its error.
+  EXPECT_FALSE(modulus_only.fit.pulley_radius_fitted);
+  EXPECT_GT(std::fabs(modulus_only.fit.factor - 1.15), 2.0 * std::fabs(both.fit.factor - 1.15));
+  EXPECT_GT(modulus_only.model_overall.score().mean_rel_error, after + 0.005);
+}
+
 TEST(Calibration, TheFitLoopConvergesOnCoarseTables) {
   // The fit's whole loop (estimate, scale, rebuild) on coarse tables and a
   // coarse twin: quick enough for the sanitizer build, where the nine-case
@@ -75,6 +115,18 @@ TEST(Calibration, TheConfigTextKeepsItsCommentsAndRefusesAMissingKey) {
   EXPECT_EQ(model::parse_gripper_config(out, "t").material.youngs_modulus_mpa, 42.0);
   EXPECT_NE(out.find("# Printed TPU spans"), std::string::npos);
   EXPECT_NE(out.find("1.2000 x the previous value"), std::string::npos);
+  // With the pulley radius fitted, the rope's key is rewritten too.
+  ModulusFit with_pulley = fit;
+  with_pulley.pulley_radius_fitted = true;
+  with_pulley.pulley_radius_factor = 1.05;
+  with_pulley.pulley_radius_mm = 6.3;
+  const std::string both = calibrated_config_text(text, "preset:paper", with_pulley);
+  const model::GripperConfig parsed = model::parse_gripper_config(both, "t");
+  EXPECT_EQ(parsed.rope.pulley_radius_mm, 6.3);
+  EXPECT_EQ(parsed.material.youngs_modulus_mpa, 42.0);
+  EXPECT_NE(both.find("--fit-pulley-radius`: 1.0500 x the previous value"), std::string::npos);
+  EXPECT_EQ(calibrated_config_text(text, "preset:paper", fit).find("pulley_radius_mm = 6.3"),
+            std::string::npos);
   const std::string inline_table = "material = { youngs_modulus_mpa = 35.0 }\n";
   EXPECT_THROW(
       {

@@ -177,6 +177,20 @@ TEST(Cli, CalibrateFitsTheModulusFromSimulatedLogsAndWritesACheckedConfig) {
   text << in.rdbuf();
   EXPECT_NE(text.str().find("# Calibrated by `ropegrip calibrate`"), std::string::npos);
   EXPECT_NE(text.str().find("# Printed TPU spans"), std::string::npos);  // comments kept
+
+  // With the pulley radius: both keys rewritten, and said so.
+  const std::string both = ::testing::TempDir() + "/calibrated_pulley.toml";
+  const CliRun p = run("calibrate" + logs + " --fit-pulley-radius --out " + both);
+  ASSERT_EQ(p.status, 0) << p.err;
+  EXPECT_NE(p.out.find("pulley radius (the rope's effective radius): 6.0000 mm -> "),
+            std::string::npos)
+      << p.out;
+  std::ifstream in_both(both);
+  std::stringstream both_text;
+  both_text << in_both.rdbuf();
+  EXPECT_NE(both_text.str().find("# Calibrated by `ropegrip calibrate --fit-pulley-radius`"),
+            std::string::npos);
+  EXPECT_EQ(run("config --check " + both).status, 0);
 }
 
 TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
@@ -204,6 +218,12 @@ TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
       {"simulate --diameter-mm -5 --contact-node 13", "object diameter -5.000 mm"},
       {"simulate --contact-node 13", "--diameter-mm is required"},
       {"simulate --diameter-mm 90 --contact-node 13 --modulus-error -2", "modulus error"},
+      {"simulate --diameter-mm 90 --contact-node 13 --pulley-radius-error 0.6",
+       "pulley radius error 0.600: expected a fraction in (-0.5, 0.5)"},
+      {"experiment --pulley-radius-error -0.5", "--pulley-radius-error -0.5"},
+      {"experiment --fit-pulley-radius", "--fit-pulley-radius requires --calibrate"},
+      {"calibrate /dev/null --fit-pulley-radius --object-stiffness-n-per-mm 5",
+       "--object-stiffness-n-per-mm excludes --fit-pulley-radius"},
       {"model --config /nonexistent.toml", "/nonexistent.toml: cannot open"},
       {"model --config " + bad_config, "finger.height_mm = -1: expected a finite number >= 10"},
       {"model --samples 1", "--samples"},

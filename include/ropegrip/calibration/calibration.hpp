@@ -55,6 +55,12 @@ struct ModulusFit {
   int iterations = 0;
   // > 0: the reference-free fit, against an object of this contact stiffness.
   double object_stiffness_n_per_mm = 0.0;
+  // The rope's effective radius on the pulley (fitted with a reference force
+  // when asked; docs/calibration.md "The pulley radius"): else factor 1.
+  bool pulley_radius_fitted = false;
+  double pulley_radius_factor = 1.0;  // r_fit / r_config
+  double pulley_radius_factor_stderr = 0.0;
+  double pulley_radius_mm = 0.0;  // the fitted r (the config's when not fitted)
 };
 
 // Least-squares fit of the TPU modulus: estimates each grasp with tables
@@ -62,8 +68,16 @@ struct ModulusFit {
 // and repeats until a changes by less than 10⁻⁴ (at most 5 times). Throws
 // std::invalid_argument without usable samples.
 // `table_options` sets the tables' resolution (its threads are `threads`).
+// With `fit_pulley_radius`, each iteration also searches the rope's
+// effective pulley radius r: the factor b = r / r_config that leaves the
+// least residual after the modulus's scale, Σ (F_ref − a·F̂(b))², golden
+// section on 0.8 … 1.25 (then ±3 % about the last b), on the tables read
+// through b (sensing::with_pulley_radius_factor). A wrong r puts the rope's
+// levels at the wrong turns, hence the contact in the wrong place and a
+// force error that no single scale removes.
 ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
-                       int threads = 2, sensing::TableOptions table_options = {});
+                       int threads = 2, sensing::TableOptions table_options = {},
+                       bool fit_pulley_radius = false);
 
 // Reference-free (docs/calibration.md "Without a force sensor"): grasps of
 // an object of known contact stiffness k, each held still in contact. The

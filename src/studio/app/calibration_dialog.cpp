@@ -2,6 +2,7 @@
 
 #include <QtCore/QFile>
 #include <QtCore/QFileInfo>
+#include <QtWidgets/QCheckBox>
 #include <QtWidgets/QComboBox>
 #include <QtWidgets/QDoubleSpinBox>
 #include <QtWidgets/QFileDialog>
@@ -62,6 +63,11 @@ CalibrationDialog::CalibrationDialog(QWidget* parent) : QDialog(parent) {
   stiffness_spin_->setValue(2.0);
   stiffness_spin_->setSuffix(QStringLiteral(" N/mm"));
   form->addRow(QStringLiteral("Object stiffness"), stiffness_spin_);
+  pulley_check_ = new QCheckBox(QStringLiteral("also fit the rope's effective pulley radius"));
+  pulley_check_->setToolTip(
+      QStringLiteral("Needs the reference force; poorly determined with few grasps (about 2 % "
+                     "with six): leave it off if the radius is known."));
+  form->addRow(QStringLiteral("Pulley radius"), pulley_check_);
   v->addLayout(form);
   connect(mode_combo_, &QComboBox::currentIndexChanged, this, [this] { update_controls(); });
 
@@ -122,6 +128,10 @@ void CalibrationDialog::set_mode(Mode mode, double object_stiffness_n_per_mm) {
   update_controls();
 }
 
+void CalibrationDialog::set_fit_pulley_radius(bool on) {
+  pulley_check_->setChecked(on);
+}
+
 QString CalibrationDialog::result_text() const {
   return result_->toPlainText();
 }
@@ -137,6 +147,7 @@ bool CalibrationDialog::start_fit(QString* why) {
   const QString config_path = config_edit_->text().trimmed();
   const bool known = mode_combo_->currentIndex() == static_cast<int>(Mode::kKnownStiffness);
   const double k = stiffness_spin_->value();
+  const bool pulley = !known && pulley_check_->isChecked();
   fit_.reset();
   saved_path_.clear();
   result_->setPlainText(QStringLiteral("fitting %1 grasps (the tables are built a few times: "
@@ -144,7 +155,7 @@ bool CalibrationDialog::start_fit(QString* why) {
                             .arg(paths.size()));
   std::vector<std::string> files;
   for (const QString& p : paths) files.push_back(p.toStdString());
-  worker_ = QThread::create([this, files, config_path, known, k] {
+  worker_ = QThread::create([this, files, config_path, known, k, pulley] {
     bool ok = false;
     QString message, text, source;
     calibration::ModulusFit fit;
@@ -168,7 +179,7 @@ bool CalibrationDialog::start_fit(QString* why) {
             f, known ? calibration::Reference::kOptional : calibration::Reference::kRequired));
       }
       fit = known ? calibration::fit_modulus_known_stiffness(config, grasps, k)
-                  : calibration::fit_modulus(config, grasps);
+                  : calibration::fit_modulus(config, grasps, 2, {}, pulley);
       message = QString::fromStdString(calibration::describe_fit(fit, config, grasps.size()));
       text = QString::fromStdString(config_text);
       source = QString::fromStdString(config.source);
@@ -235,8 +246,9 @@ void CalibrationDialog::update_controls() {
   fit_button_->setEnabled(idle && list_->count() > 0);
   save_button_->setEnabled(idle && fit_.has_value());
   upload_button_->setEnabled(idle && !saved_path_.isEmpty());
-  stiffness_spin_->setEnabled(mode_combo_->currentIndex() ==
-                              static_cast<int>(Mode::kKnownStiffness));
+  const bool known = mode_combo_->currentIndex() == static_cast<int>(Mode::kKnownStiffness);
+  stiffness_spin_->setEnabled(known);
+  pulley_check_->setEnabled(!known);
 }
 
 }  // namespace ropegrip::studio::app

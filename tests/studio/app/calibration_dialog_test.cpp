@@ -10,6 +10,7 @@
 #include <QtTest/QSignalSpy>
 #include <QtTest/QTest>
 #include <QtWidgets/QApplication>
+#include <QtWidgets/QCheckBox>
 #include <QtWidgets/QPushButton>
 #include <string>
 
@@ -113,6 +114,22 @@ TEST(CalibrationDialog, FitsStudioRecordingsSavesTheConfigAndHandsItToTheUpload)
   EXPECT_FALSE(d.save_config(QStringLiteral("/nonexistent-dir/x.toml"), &why));
   EXPECT_TRUE(why.contains(QStringLiteral("/nonexistent-dir/x.toml: cannot write")))
       << why.toStdString();
+
+  // Again with the pulley radius: fitted, shown, and saved with the modulus.
+  EXPECT_FALSE(d.fit()->pulley_radius_fitted);
+  d.set_fit_pulley_radius(true);
+  ASSERT_TRUE(d.start_fit(&why)) << why.toStdString();
+  ASSERT_TRUE(done.wait(300000));
+  ASSERT_TRUE(done.at(1).at(0).toBool()) << done.at(1).at(1).toString().toStdString();
+  ASSERT_TRUE(d.fit().has_value());
+  EXPECT_TRUE(d.fit()->pulley_radius_fitted);
+  EXPECT_TRUE(
+      d.result_text().contains(QStringLiteral("pulley radius (the rope's effective radius)")))
+      << d.result_text().toStdString();
+  const QString both = temp_path(QStringLiteral("calibrated_pulley.toml"));
+  ASSERT_TRUE(d.save_config(both, &why)) << why.toStdString();
+  EXPECT_NEAR(ropegrip::model::load_gripper_config(both.toStdString()).rope.pulley_radius_mm,
+              d.fit()->pulley_radius_mm, 1e-4);
 }
 
 TEST(CalibrationDialog, NamesWhatIsMissingOrWrongAndKeepsNoFit) {
@@ -142,8 +159,12 @@ TEST(CalibrationDialog, NamesWhatIsMissingOrWrongAndKeepsNoFit) {
       << done.at(0).at(1).toString().toStdString();
   EXPECT_TRUE(d.result_text().startsWith(QStringLiteral("calibration failed: ")));
   EXPECT_FALSE(d.fit().has_value());
-  // The known-stiffness mode on the same file: still named, no crash.
+  // The known-stiffness mode on the same file: still named, no crash; the
+  // pulley radius needs a reference force, so it is not offered there.
   d.set_mode(CalibrationDialog::Mode::kKnownStiffness, 2.0);
+  const auto boxes = d.findChildren<QCheckBox*>();
+  ASSERT_EQ(boxes.size(), 1);
+  EXPECT_FALSE(boxes.front()->isEnabled());
   ASSERT_TRUE(d.start_fit(&why));
   ASSERT_TRUE(done.wait(30000));
   EXPECT_FALSE(done.at(1).at(0).toBool());

@@ -14,6 +14,7 @@
 
 #include "ropegrip/calibration/calibration.hpp"
 
+class QCheckBox;
 class QComboBox;
 class QDoubleSpinBox;
 class QLineEdit;
@@ -37,6 +38,9 @@ class CalibrationDialog : public QDialog {
   // Empty: the paper preset (the virtual gripper's default).
   void set_config_path(const QString& path);
   void set_mode(Mode mode, double object_stiffness_n_per_mm = 0.0);
+  // With a reference force: also fit the rope's effective pulley radius
+  // (docs/calibration.md "The pulley radius").
+  void set_fit_pulley_radius(bool on);
   // Starts the fit (false and a reason if one is running or the input is
   // incomplete); fitFinished says how it ended.
   bool start_fit(QString* why = nullptr);
@@ -61,6 +65,7 @@ class CalibrationDialog : public QDialog {
   QLineEdit* config_edit_ = nullptr;
   QComboBox* mode_combo_ = nullptr;
   QDoubleSpinBox* stiffness_spin_ = nullptr;
+  QCheckBox* pulley_check_ = nullptr;
   QPushButton* fit_button_ = nullptr;
   QPushButton* save_button_ = nullptr;
   QPushButton* upload_button_ = nullptr;
