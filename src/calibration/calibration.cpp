@@ -366,7 +366,7 @@ ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<Rec
   double factor = 1.0;
   double pulley = 1.0;
   Pass pass;
-  for (int it = 0; it < 6; ++it) {
+  for (int it = 0; it < 5; ++it) {
     current.material.youngs_modulus_mpa = e0 * factor;
     const sensing::SensingTables tables = sensing::build_sensing_tables(current, table_options);
     if (it == 0) {
@@ -380,6 +380,15 @@ ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<Rec
       const double found = it == 0
                                ? search_pulley_factor(tables, grasps, 0.8, 1.25)
                                : search_pulley_factor(tables, grasps, pulley * 0.97, pulley * 1.03);
+      // At the search's edge the grasps do not bound the radius: no
+      // silent clamp.
+      if (it == 0 && (found < 0.801 || found > 1.249)) {
+        throw std::invalid_argument(
+            "calibration: the pulley radius factor ran to the search's edge (" +
+            std::to_string(found) +
+            ", searched 0.8 … 1.25): the rope's radius is more than 20 % off the config's, or "
+            "these grasps do not determine it (fit the modulus alone)");
+      }
       pulley_step = found / pulley;
       pulley = found;
     }
@@ -527,11 +536,91 @@ ModulusFit fit_modulus_known_stiffness(const model::GripperConfig& config,
   return fit;
 }
 
+ModulusFit fit_pulley_known_diameter(const model::GripperConfig& config,
+                                     const std::vector<RecordedGrasp>& grasps,
+                                     double object_diameter_mm, int threads,
+                                     sensing::TableOptions table_options) {
+  if (!(object_diameter_mm > 0.0) || !std::isfinite(object_diameter_mm)) {
+    throw std::invalid_argument("calibration: object diameter " +
+                                std::to_string(object_diameter_mm) +
+                                " mm: expected a positive, finite diameter");
+  }
+  if (grasps.empty()) throw std::invalid_argument("calibration: no grasps given");
+  table_options.threads = threads;
+  table_options.table_diameter_mm = object_diameter_mm;
+  sensing::SensingTables tables;
+  try {
+    tables = sensing::build_sensing_tables(config, table_options);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("calibration: object diameter: ") + e.what());
+  }
+  std::vector<sensing::ObjectEstimate> estimates;
+  const auto combined_at = [&](double b) {
+    estimates = object_estimates(sensing::with_pulley_radius_factor(tables, b), grasps);
+    if (estimates.empty()) {
+      throw std::invalid_argument(
+          "calibration: no finger of the " + std::to_string(grasps.size()) +
+          " grasps has an object estimate: each grasp must hold still in contact for a while "
+          "(docs/sensing.md §7)");
+    }
+    return sensing::combine_object_estimates(estimates.data(), static_cast<int>(estimates.size()));
+  };
+  double lo = 0.8, hi = 1.25;
+  const double c_lo = combined_at(lo).compliance_mm_per_n;
+  const double c_hi = combined_at(hi).compliance_mm_per_n;
+  // A rope radius larger than the tables are read through brings the rope's
+  // levels late: more turn per level, a positive compliance. C falls with b.
+  if (!(c_lo > 0.0 && c_hi < 0.0)) {
+    throw std::invalid_argument(
+        "calibration: the rigid object's compliance does not cross zero for a pulley radius "
+        "factor in 0.8 … 1.25 (" +
+        std::to_string(c_lo) + " … " + std::to_string(c_hi) + " mm/N): is the object rigid and " +
+        std::to_string(object_diameter_mm) + " mm across?");
+  }
+  while (hi - lo > 1e-4) {
+    const double mid = 0.5 * (lo + hi);
+    (combined_at(mid).compliance_mm_per_n > 0.0 ? lo : hi) = mid;
+  }
+  const double b = 0.5 * (lo + hi);
+  const sensing::ObjectEstimate at_b = combined_at(b);
+  ModulusFit fit;
+  fit.modulus_fitted = false;
+  fit.factor = 1.0;
+  fit.modulus_mpa = config.material.youngs_modulus_mpa;
+  fit.object_diameter_mm = object_diameter_mm;
+  fit.samples = static_cast<long>(estimates.size());
+  fit.iterations = 1;
+  // The slope over ±1 %, and C's error: the larger of its scatter and the
+  // spread of the fingers' estimates.
+  const double h = 0.01;
+  const double slope =  // −dC/db: C falls with b
+      (combined_at(b - h).compliance_mm_per_n - combined_at(b + h).compliance_mm_per_n) / (2.0 * h);
+  std::vector<double> per_finger;
+  for (const sensing::ObjectEstimate& e :
+       object_estimates(sensing::with_pulley_radius_factor(tables, b), grasps))
+    per_finger.push_back(static_cast<double>(e.compliance_mm_per_n));
+  const double sigma_c =
+      std::max(static_cast<double>(at_b.sigma_mm_per_n), mean_stderr(per_finger));
+  fit.pulley_radius_fitted = true;
+  fit.pulley_radius_factor = b;
+  fit.pulley_radius_mm = config.rope.pulley_radius_mm * b;
+  fit.pulley_radius_factor_stderr =
+      slope > 0.0 ? sigma_c / slope : std::numeric_limits<double>::quiet_NaN();
+  fit.rms_residual_before_n = fit.rms_residual_after_n = std::numeric_limits<double>::quiet_NaN();
+  fit.mean_rel_before = fit.mean_rel_after = std::numeric_limits<double>::quiet_NaN();
+  return fit;
+}
+
 std::string describe_fit(const ModulusFit& fit, const model::GripperConfig& config,
                          std::size_t grasps) {
   std::ostringstream out;
   char line[320];
-  if (fit.object_stiffness_n_per_mm > 0.0) {
+  if (fit.object_diameter_mm > 0.0) {
+    std::snprintf(line, sizeof line,
+                  "ropegrip calibrate: %s, %zu grasps of a rigid %g mm object, %ld finger "
+                  "estimates of its compliance (reference-free)\n",
+                  config.source.c_str(), grasps, fit.object_diameter_mm, fit.samples);
+  } else if (fit.object_stiffness_n_per_mm > 0.0) {
     std::snprintf(line, sizeof line,
                   "ropegrip calibrate: %s, %zu grasps of a %g N/mm object, %ld finger estimates "
                   "of its compliance (reference-free)\n",
@@ -543,17 +632,25 @@ std::string describe_fit(const ModulusFit& fit, const model::GripperConfig& conf
                   config.source.c_str(), grasps, fit.samples);
   }
   out << line;
-  std::snprintf(line, sizeof line,
-                "TPU modulus: %.3f MPa -> %.3f MPa (factor %.4f, standard error %.4f, %d "
-                "iterations)\n",
-                config.material.youngs_modulus_mpa, fit.modulus_mpa, fit.factor, fit.factor_stderr,
-                fit.iterations);
-  out << line << "per finger and grasp:";
-  for (double a : fit.finger_factors) {
-    std::snprintf(line, sizeof line, " %.4f", a);
+  if (fit.modulus_fitted) {
+    std::snprintf(line, sizeof line,
+                  "TPU modulus: %.3f MPa -> %.3f MPa (factor %.4f, standard error %.4f, %d "
+                  "iterations)\n",
+                  config.material.youngs_modulus_mpa, fit.modulus_mpa, fit.factor,
+                  fit.factor_stderr, fit.iterations);
+    out << line << "per finger and grasp:";
+    for (double a : fit.finger_factors) {
+      std::snprintf(line, sizeof line, " %.4f", a);
+      out << line;
+    }
+    out << "\n";
+  } else {
+    std::snprintf(line, sizeof line,
+                  "TPU modulus: %.3f MPa, not fitted (a rigid object's shape says nothing of E: "
+                  "use a reference force or --object-stiffness-n-per-mm)\n",
+                  config.material.youngs_modulus_mpa);
     out << line;
   }
-  out << "\n";
   if (std::isfinite(fit.rms_residual_before_n)) {
     std::snprintf(line, sizeof line,
                   "reference - model estimate: RMS %.3f N -> %.3f N, mean relative %.2f %% -> "
@@ -562,7 +659,9 @@ std::string describe_fit(const ModulusFit& fit, const model::GripperConfig& conf
                   100.0 * fit.mean_rel_after);
     out << line;
   } else {
-    out << "no reference force in the logs: no residuals to show\n";
+    out << (fit.object_diameter_mm > 0.0
+                ? "no force residuals: this fit uses no reference force\n"
+                : "no reference force in the logs: no residuals to show\n");
   }
   if (fit.pulley_radius_fitted) {
     std::snprintf(line, sizeof line,
@@ -605,14 +704,15 @@ std::string calibrated_config_text(const std::string& config_text, const std::st
     bool replaced = false;
   };
   std::vector<Key> keys;
-  keys.push_back({"[material]", "youngs_modulus_mpa", value, note});
+  if (fit.modulus_fitted) keys.push_back({"[material]", "youngs_modulus_mpa", value, note});
   if (fit.pulley_radius_fitted) {
     char radius[64];
     std::snprintf(radius, sizeof radius, "%.4f", fit.pulley_radius_mm);
     char radius_note[256];
     std::snprintf(radius_note, sizeof radius_note,
-                  "# Calibrated by `ropegrip calibrate --fit-pulley-radius`: %.4f x the previous "
-                  "value, standard error %.4f.",
+                  "# Calibrated by `ropegrip calibrate %s`: %.4f x the previous value, standard "
+                  "error %.4f.",
+                  fit.object_diameter_mm > 0.0 ? "--object-diameter-mm" : "--fit-pulley-radius",
                   fit.pulley_radius_factor, fit.pulley_radius_factor_stderr);
     keys.push_back({"[rope]", "pulley_radius_mm", radius, radius_note});
   }
@@ -647,7 +747,7 @@ std::string calibrated_config_text(const std::string& config_text, const std::st
   }
   const std::string text = out.str();
   const model::GripperConfig check = model::parse_gripper_config(text, source + " (calibrated)");
-  if (std::fabs(check.material.youngs_modulus_mpa - std::stod(value)) > 1e-9)
+  if (fit.modulus_fitted && std::fabs(check.material.youngs_modulus_mpa - std::stod(value)) > 1e-9)
     throw std::logic_error("calibrated config: the modulus did not round-trip");
   if (fit.pulley_radius_fitted &&
       std::fabs(check.rope.pulley_radius_mm - std::stod(keys.back().value)) > 1e-9)

@@ -17,16 +17,20 @@ int run_calibrate(const CalibrateOptions& o) {
   std::vector<calibration::RecordedGrasp> grasps;
   calibration::ModulusFit fit;
   try {
-    const bool reference_free = o.object_stiffness_n_per_mm > 0.0;
+    const bool reference_free = o.object_stiffness_n_per_mm > 0.0 || o.object_diameter_mm > 0.0;
     for (const std::string& path : o.logs) {
       grasps.push_back(calibration::read_grasp_csv(path, reference_free
                                                              ? calibration::Reference::kOptional
                                                              : calibration::Reference::kRequired));
     }
-    fit = reference_free
-              ? calibration::fit_modulus_known_stiffness(config, grasps,
-                                                         o.object_stiffness_n_per_mm, o.threads)
-              : calibration::fit_modulus(config, grasps, o.threads, {}, o.fit_pulley_radius);
+    if (o.object_diameter_mm > 0.0) {
+      fit = calibration::fit_pulley_known_diameter(config, grasps, o.object_diameter_mm, o.threads);
+    } else if (o.object_stiffness_n_per_mm > 0.0) {
+      fit = calibration::fit_modulus_known_stiffness(config, grasps, o.object_stiffness_n_per_mm,
+                                                     o.threads);
+    } else {
+      fit = calibration::fit_modulus(config, grasps, o.threads, {}, o.fit_pulley_radius);
+    }
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }
@@ -77,6 +81,8 @@ int run_calibrate(const CalibrateOptions& o) {
       if (!std::isfinite(fit.pulley_radius_factor_stderr))
         doc["pulley_radius_factor_stderr"] = nullptr;
     }
+    doc["modulus_fitted"] = fit.modulus_fitted;
+    if (fit.object_diameter_mm > 0.0) doc["object_diameter_mm"] = fit.object_diameter_mm;
     if (fit.object_stiffness_n_per_mm > 0.0)
       doc["object_stiffness_n_per_mm"] = fit.object_stiffness_n_per_mm;
     if (!o.out_path.empty()) doc["out"] = o.out_path;

@@ -82,6 +82,7 @@ struct CalibrateOptions {
   std::string out_path;
   double object_stiffness_n_per_mm = 0.0;  // > 0: reference-free, an object of this stiffness
   bool fit_pulley_radius = false;          // also the rope's effective pulley radius
+  double object_diameter_mm = 0.0;         // > 0: reference-free, a rigid object this size
   int threads = 2;
   bool json = false;
 };

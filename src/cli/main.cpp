@@ -133,6 +133,13 @@ int main(int argc, char** argv) {
       ->add_flag("--fit-pulley-radius", cal.fit_pulley_radius,
                  "also fit the rope's effective radius on the pulley (needs the reference force)")
       ->excludes("--object-stiffness-n-per-mm");
+  calibrate_cmd
+      ->add_option("--object-diameter-mm", cal.object_diameter_mm,
+                   "reference-free: the logs grasp (and hold) a rigid object of this diameter; "
+                   "fits the rope's effective pulley radius alone")
+      ->check(CLI::PositiveNumber)
+      ->excludes("--object-stiffness-n-per-mm")
+      ->excludes("--fit-pulley-radius");
   calibrate_cmd->add_option("--threads", cal.threads, "worker threads")->check(CLI::Range(1, 64));
   calibrate_cmd->add_flag("--json", cal.json, "print one JSON document on stdout");
 

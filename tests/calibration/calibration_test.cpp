@@ -105,6 +105,73 @@ TEST(Calibration, TheFitLoopConvergesOnCoarseTables) {
   EXPECT_LT(fit.mean_rel_after, fit.mean_rel_before);
 }
 
+TEST(Calibration, APulleyRadiusBeyondTheSearchIsNamedNotClamped) {
+  // The rope 40 % further out than the config says: outside 0.8 … 1.25.
+  model::GripperConfig config = model::load_preset("paper");
+  config.twin.elements_per_segment = 2;
+  std::vector<RecordedGrasp> grasps;
+  for (int node : {12, 14}) {
+    twin::GraspCase g;
+    g.diameter_mm = 90.0;
+    g.contact_node = node;
+    g.seed = 7;
+    g.pulley_radius_error = 0.4;
+    grasps.push_back(recorded_grasp(twin::simulate_grasp(config, g), "coarse"));
+  }
+  sensing::TableOptions coarse;
+  coarse.columns = 10;
+  coarse.levels = 12;
+  coarse.elements_per_segment = 2;
+  try {
+    fit_modulus(config, grasps, 2, coarse, true);
+    ADD_FAILURE() << "a radius 40 % off was fitted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("pulley radius factor ran to the search's edge"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Calibration, ARigidObjectOfKnownDiameterGivesThePulleyRadiusWithoutAForceSensor) {
+  // The twin's rope 5 % further out and its TPU 15 % stiffer; the logs carry
+  // no reference force. The radius comes out; the modulus is left alone.
+  const model::GripperConfig config = model::load_preset("paper");
+  std::vector<RecordedGrasp> grasps;
+  std::uint64_t seed = 21;
+  for (int node : {12, 13, 14}) {
+    twin::GraspCase g;
+    g.diameter_mm = 90.0;
+    g.contact_node = node;
+    g.seed = seed++;
+    g.modulus_error = 0.15;
+    g.pulley_radius_error = 0.05;
+    RecordedGrasp r = recorded_grasp(twin::simulate_grasp(config, g), "rigid 90 mm");
+    for (auto& ref : r.reference_force_n) ref.fill(std::numeric_limits<double>::quiet_NaN());
+    grasps.push_back(std::move(r));
+  }
+  const ModulusFit fit = fit_pulley_known_diameter(config, grasps, 90.0);
+  std::printf("pulley radius factor %.4f +- %.4f (twin 1.05), %ld finger estimates\n",
+              fit.pulley_radius_factor, fit.pulley_radius_factor_stderr, fit.samples);
+  EXPECT_NEAR(fit.pulley_radius_factor, 1.05, 0.01);
+  EXPECT_GT(fit.pulley_radius_factor_stderr, 0.0);
+  EXPECT_LT(fit.pulley_radius_factor_stderr, 0.02);
+  EXPECT_EQ(fit.samples, 9);
+  EXPECT_FALSE(fit.modulus_fitted);
+  EXPECT_EQ(fit.modulus_mpa, config.material.youngs_modulus_mpa);
+  const std::string said = describe_fit(fit, config, grasps.size());
+  EXPECT_NE(said.find("grasps of a rigid 90 mm object"), std::string::npos) << said;
+  EXPECT_NE(said.find("TPU modulus: 35.000 MPa, not fitted"), std::string::npos) << said;
+  // The config: the radius rewritten, the modulus as it was.
+  const std::string text =
+      calibrated_config_text(std::string(model::preset_text("paper")), "preset:paper", fit);
+  const model::GripperConfig out = model::parse_gripper_config(text, "t");
+  EXPECT_NEAR(out.rope.pulley_radius_mm, fit.pulley_radius_mm, 1e-4);
+  EXPECT_EQ(out.material.youngs_modulus_mpa, config.material.youngs_modulus_mpa);
+  EXPECT_NE(text.find("--object-diameter-mm`"), std::string::npos);
+  // A diameter that is none is named.
+  EXPECT_THROW(fit_pulley_known_diameter(config, grasps, -1.0), std::invalid_argument);
+}
+
 TEST(Calibration, TheConfigTextKeepsItsCommentsAndRefusesAMissingKey) {
   ModulusFit fit;
   fit.factor = 1.2;

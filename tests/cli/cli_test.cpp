@@ -193,6 +193,27 @@ TEST(Cli, CalibrateFitsTheModulusFromSimulatedLogsAndWritesACheckedConfig) {
   EXPECT_EQ(run("config --check " + both).status, 0);
 }
 
+TEST(Cli, CalibrateAgainstARigidObjectOfKnownDiameter) {
+  // The twin's rope 5 % further out on the pulley; the logs' reference
+  // force is not used.
+  std::string logs;
+  for (const char* args : {"--contact-node 12 --seed 21", "--contact-node 14 --seed 23"}) {
+    const std::string csv = ::testing::TempDir() + "/pipe_" + std::to_string(logs.size()) + ".csv";
+    const CliRun sim = run(std::string("simulate --diameter-mm 90 --pulley-radius-error 0.05 ") +
+                           args + " --out " + csv);
+    ASSERT_EQ(sim.status, 0) << sim.err;
+    logs += " " + csv;
+  }
+  const std::string out = ::testing::TempDir() + "/calibrated_pipe.toml";
+  const CliRun r = run("calibrate" + logs + " --object-diameter-mm 90 --json --out " + out);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_NEAR(j["pulley_radius_factor"].get<double>(), 1.05, 0.015);
+  EXPECT_FALSE(j["modulus_fitted"].get<bool>());
+  EXPECT_EQ(j["object_diameter_mm"].get<double>(), 90.0);
+  EXPECT_EQ(run("config --check " + out).status, 0);
+}
+
 TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
   struct Case {
     std::string args;
@@ -222,6 +243,8 @@ TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
        "pulley radius error 0.600: expected a fraction in (-0.5, 0.5)"},
       {"experiment --pulley-radius-error -0.5", "--pulley-radius-error -0.5"},
       {"experiment --fit-pulley-radius", "--fit-pulley-radius requires --calibrate"},
+      {"calibrate /dev/null --object-diameter-mm 90 --object-stiffness-n-per-mm 5", "excludes"},
+      {"calibrate /dev/null --object-diameter-mm -90", "--object-diameter-mm"},
       {"calibrate /dev/null --fit-pulley-radius --object-stiffness-n-per-mm 5",
        "--object-stiffness-n-per-mm excludes --fit-pulley-radius"},
       {"model --config /nonexistent.toml", "/nonexistent.toml: cannot open"},

@@ -61,6 +61,9 @@ struct ModulusFit {
   double pulley_radius_factor = 1.0;  // r_fit / r_config
   double pulley_radius_factor_stderr = 0.0;
   double pulley_radius_mm = 0.0;  // the fitted r (the config's when not fitted)
+  // False for the known-diameter fit: it says nothing of E (factor stays 1).
+  bool modulus_fitted = true;
+  double object_diameter_mm = 0.0;  // > 0: the known-diameter fit, rigid objects of this size
 };
 
 // Least-squares fit of the TPU modulus: estimates each grasp with tables
@@ -95,6 +98,22 @@ ModulusFit fit_modulus_known_stiffness(const model::GripperConfig& config,
                                        const std::vector<RecordedGrasp>& grasps,
                                        double object_stiffness_n_per_mm, int threads = 2,
                                        sensing::TableOptions table_options = {});
+
+// Reference-free, the rope's pulley radius alone (docs/calibration.md "A
+// rigid object of known diameter"): grasps of a rigid object of diameter D,
+// each held still in contact, estimated with tables built for D. A rigid
+// object gives way by nothing, so the object fit's compliance C must come
+// out at 0; a wrong radius puts the rope's levels at the wrong turns and C
+// away from 0 (about 0.01 mm/N per 1 % of radius), whatever the modulus
+// (the turn at a level is geometric). b = r / r_config is the root of the
+// fingers' combined C(b) on 0.8 … 1.25 (bisection to 10⁻⁴); its standard
+// error is C's over the slope dC/db. Throws std::invalid_argument if no
+// finger has an estimate, D is not a positive finite diameter, or C has no
+// root in the range.
+ModulusFit fit_pulley_known_diameter(const model::GripperConfig& config,
+                                     const std::vector<RecordedGrasp>& grasps,
+                                     double object_diameter_mm, int threads = 2,
+                                     sensing::TableOptions table_options = {});
 
 // The fit in a few lines, as `ropegrip calibrate` prints it and the studio's
 // calibration dialog shows it (config: the one the fit started from).

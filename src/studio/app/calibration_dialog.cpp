@@ -56,6 +56,8 @@ CalibrationDialog::CalibrationDialog(QWidget* parent) : QDialog(parent) {
   mode_combo_ = new QComboBox;
   mode_combo_->addItem(QStringLiteral("reference force (the object's force sensor)"));
   mode_combo_->addItem(QStringLiteral("known object stiffness (no force sensor)"));
+  mode_combo_->addItem(
+      QStringLiteral("rigid object of known diameter (no force sensor; pulley radius only)"));
   form->addRow(QStringLiteral("Reference"), mode_combo_);
   stiffness_spin_ = new QDoubleSpinBox;
   stiffness_spin_->setRange(0.1, 100.0);
@@ -63,6 +65,12 @@ CalibrationDialog::CalibrationDialog(QWidget* parent) : QDialog(parent) {
   stiffness_spin_->setValue(2.0);
   stiffness_spin_->setSuffix(QStringLiteral(" N/mm"));
   form->addRow(QStringLiteral("Object stiffness"), stiffness_spin_);
+  diameter_spin_ = new QDoubleSpinBox;
+  diameter_spin_->setRange(10.0, 300.0);
+  diameter_spin_->setDecimals(1);
+  diameter_spin_->setValue(90.0);
+  diameter_spin_->setSuffix(QStringLiteral(" mm"));
+  form->addRow(QStringLiteral("Object diameter"), diameter_spin_);
   pulley_check_ = new QCheckBox(QStringLiteral("also fit the rope's effective pulley radius"));
   pulley_check_->setToolTip(
       QStringLiteral("Needs the reference force; poorly determined with few grasps (about 2 % "
@@ -122,9 +130,10 @@ void CalibrationDialog::set_config_path(const QString& path) {
   config_edit_->setText(path);
 }
 
-void CalibrationDialog::set_mode(Mode mode, double object_stiffness_n_per_mm) {
+void CalibrationDialog::set_mode(Mode mode, double value) {
   mode_combo_->setCurrentIndex(static_cast<int>(mode));
-  if (mode == Mode::kKnownStiffness) stiffness_spin_->setValue(object_stiffness_n_per_mm);
+  if (mode == Mode::kKnownStiffness) stiffness_spin_->setValue(value);
+  if (mode == Mode::kKnownDiameter) diameter_spin_->setValue(value);
   update_controls();
 }
 
@@ -146,8 +155,10 @@ bool CalibrationDialog::start_fit(QString* why) {
   if (paths.isEmpty()) return refuse(QStringLiteral("no recordings: add calibration grasps"));
   const QString config_path = config_edit_->text().trimmed();
   const bool known = mode_combo_->currentIndex() == static_cast<int>(Mode::kKnownStiffness);
+  const bool pipe = mode_combo_->currentIndex() == static_cast<int>(Mode::kKnownDiameter);
   const double k = stiffness_spin_->value();
-  const bool pulley = !known && pulley_check_->isChecked();
+  const double diameter_mm = diameter_spin_->value();
+  const bool pulley = !known && !pipe && pulley_check_->isChecked();
   fit_.reset();
   saved_path_.clear();
   result_->setPlainText(QStringLiteral("fitting %1 grasps (the tables are built a few times: "
@@ -155,7 +166,7 @@ bool CalibrationDialog::start_fit(QString* why) {
                             .arg(paths.size()));
   std::vector<std::string> files;
   for (const QString& p : paths) files.push_back(p.toStdString());
-  worker_ = QThread::create([this, files, config_path, known, k, pulley] {
+  worker_ = QThread::create([this, files, config_path, known, pipe, k, diameter_mm, pulley] {
     bool ok = false;
     QString message, text, source;
     calibration::ModulusFit fit;
@@ -175,11 +186,17 @@ bool CalibrationDialog::start_fit(QString* why) {
       }
       std::vector<calibration::RecordedGrasp> grasps;
       for (const std::string& f : files) {
-        grasps.push_back(calibration::read_grasp_csv(
-            f, known ? calibration::Reference::kOptional : calibration::Reference::kRequired));
+        grasps.push_back(calibration::read_grasp_csv(f, known || pipe
+                                                            ? calibration::Reference::kOptional
+                                                            : calibration::Reference::kRequired));
       }
-      fit = known ? calibration::fit_modulus_known_stiffness(config, grasps, k)
-                  : calibration::fit_modulus(config, grasps, 2, {}, pulley);
+      if (pipe) {
+        fit = calibration::fit_pulley_known_diameter(config, grasps, diameter_mm);
+      } else if (known) {
+        fit = calibration::fit_modulus_known_stiffness(config, grasps, k);
+      } else {
+        fit = calibration::fit_modulus(config, grasps, 2, {}, pulley);
+      }
       message = QString::fromStdString(calibration::describe_fit(fit, config, grasps.size()));
       text = QString::fromStdString(config_text);
       source = QString::fromStdString(config.source);
@@ -246,9 +263,10 @@ void CalibrationDialog::update_controls() {
   fit_button_->setEnabled(idle && list_->count() > 0);
   save_button_->setEnabled(idle && fit_.has_value());
   upload_button_->setEnabled(idle && !saved_path_.isEmpty());
-  const bool known = mode_combo_->currentIndex() == static_cast<int>(Mode::kKnownStiffness);
-  stiffness_spin_->setEnabled(known);
-  pulley_check_->setEnabled(!known);
+  const int mode = mode_combo_->currentIndex();
+  stiffness_spin_->setEnabled(mode == static_cast<int>(Mode::kKnownStiffness));
+  diameter_spin_->setEnabled(mode == static_cast<int>(Mode::kKnownDiameter));
+  pulley_check_->setEnabled(mode == static_cast<int>(Mode::kReferenceForce));
 }
 
 }  // namespace ropegrip::studio::app

@@ -11,6 +11,7 @@
 #include <QtTest/QTest>
 #include <QtWidgets/QApplication>
 #include <QtWidgets/QCheckBox>
+#include <QtWidgets/QDoubleSpinBox>
 #include <QtWidgets/QPushButton>
 #include <string>
 
@@ -168,12 +169,23 @@ TEST(CalibrationDialog, NamesWhatIsMissingOrWrongAndKeepsNoFit) {
   ASSERT_TRUE(d.start_fit(&why));
   ASSERT_TRUE(done.wait(30000));
   EXPECT_FALSE(done.at(1).at(0).toBool());
+  // The known-diameter mode too; only its own input is enabled.
+  d.set_mode(CalibrationDialog::Mode::kKnownDiameter, 90.0);
+  EXPECT_FALSE(boxes.front()->isEnabled());
+  const auto spins = d.findChildren<QDoubleSpinBox*>();
+  ASSERT_EQ(spins.size(), 2);
+  EXPECT_NE(spins[0]->isEnabled(), spins[1]->isEnabled());
+  ASSERT_TRUE(d.start_fit(&why));
+  ASSERT_TRUE(done.wait(30000));
+  EXPECT_FALSE(done.at(2).at(0).toBool());
+  EXPECT_TRUE(done.at(2).at(1).toString().contains(QStringLiteral("no column 'f1_adc_code'")))
+      << done.at(2).at(1).toString().toStdString();
   // A config that does not parse is named too.
   d.set_mode(CalibrationDialog::Mode::kReferenceForce);
   d.set_config_path(QStringLiteral("/nonexistent.toml"));
   ASSERT_TRUE(d.start_fit(&why));
   ASSERT_TRUE(done.wait(30000));
-  EXPECT_TRUE(done.at(2).at(1).toString().contains(QStringLiteral("/nonexistent.toml")));
+  EXPECT_TRUE(done.at(3).at(1).toString().contains(QStringLiteral("/nonexistent.toml")));
 }
 
 TEST(CalibrationDialog, TheMainWindowOffersTheSessionsRecordings) {

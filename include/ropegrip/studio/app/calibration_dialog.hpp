@@ -28,7 +28,7 @@ class CalibrationDialog : public QDialog {
   Q_OBJECT
 
  public:
-  enum class Mode { kReferenceForce = 0, kKnownStiffness = 1 };
+  enum class Mode { kReferenceForce = 0, kKnownStiffness = 1, kKnownDiameter = 2 };
 
   explicit CalibrationDialog(QWidget* parent = nullptr);
   ~CalibrationDialog() override;
@@ -37,7 +37,8 @@ class CalibrationDialog : public QDialog {
   QStringList recordings() const;
   // Empty: the paper preset (the virtual gripper's default).
   void set_config_path(const QString& path);
-  void set_mode(Mode mode, double object_stiffness_n_per_mm = 0.0);
+  // `value`: the object's stiffness (N/mm) or diameter (mm) for those modes.
+  void set_mode(Mode mode, double value = 0.0);
   // With a reference force: also fit the rope's effective pulley radius
   // (docs/calibration.md "The pulley radius").
   void set_fit_pulley_radius(bool on);
@@ -65,6 +66,7 @@ class CalibrationDialog : public QDialog {
   QLineEdit* config_edit_ = nullptr;
   QComboBox* mode_combo_ = nullptr;
   QDoubleSpinBox* stiffness_spin_ = nullptr;
+  QDoubleSpinBox* diameter_spin_ = nullptr;
   QCheckBox* pulley_check_ = nullptr;
   QPushButton* fit_button_ = nullptr;
   QPushButton* save_button_ = nullptr;
