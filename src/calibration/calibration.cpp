@@ -436,7 +436,8 @@ bool has_reference(const std::vector<RecordedGrasp>& grasps) {
   return true;
 }
 
-// Every finger's last object estimate while in contact, per grasp.
+// Every finger's last object estimate while in contact, per grasp; throws
+// std::invalid_argument if no finger has one.
 std::vector<sensing::ObjectEstimate> object_estimates(const sensing::SensingTables& tables,
                                                       const std::vector<RecordedGrasp>& grasps) {
   std::vector<sensing::ObjectEstimate> out;
@@ -451,6 +452,12 @@ std::vector<sensing::ObjectEstimate> object_estimates(const sensing::SensingTabl
         }
       }
     }
+  }
+  if (out.empty()) {
+    throw std::invalid_argument(
+        "calibration: no finger of the " + std::to_string(grasps.size()) +
+        " grasps has an object estimate: each grasp must hold still in contact for a while "
+        "(docs/sensing.md §7)");
   }
   return out;
 }
@@ -481,12 +488,6 @@ ModulusFit fit_modulus_known_stiffness(const model::GripperConfig& config,
     const sensing::SensingTables tables = sensing::build_sensing_tables(current, table_options);
     if (it == 0) config_tables = tables;
     estimates = object_estimates(tables, grasps);
-    if (estimates.empty()) {
-      throw std::invalid_argument(
-          "calibration: no finger of the " + std::to_string(grasps.size()) +
-          " grasps has an object estimate: each grasp must hold still in contact for a while "
-          "(docs/sensing.md §7)");
-    }
     combined =
         sensing::combine_object_estimates(estimates.data(), static_cast<int>(estimates.size()));
     if (sensing::object_stiffness_n_per_mm(combined) == 0.0f) {
@@ -557,12 +558,6 @@ ModulusFit fit_pulley_known_diameter(const model::GripperConfig& config,
   std::vector<sensing::ObjectEstimate> estimates;
   const auto combined_at = [&](double b) {
     estimates = object_estimates(sensing::with_pulley_radius_factor(tables, b), grasps);
-    if (estimates.empty()) {
-      throw std::invalid_argument(
-          "calibration: no finger of the " + std::to_string(grasps.size()) +
-          " grasps has an object estimate: each grasp must hold still in contact for a while "
-          "(docs/sensing.md §7)");
-    }
     return sensing::combine_object_estimates(estimates.data(), static_cast<int>(estimates.size()));
   };
   double lo = 0.8, hi = 1.25;

@@ -79,26 +79,38 @@ TEST(Calibration, APulleyRadiusOffIsFittedWithTheModulus) {
   EXPECT_GT(modulus_only.model_overall.score().mean_rel_error, after + 0.005);
 }
 
-TEST(Calibration, TheFitLoopConvergesOnCoarseTables) {
-  // The fit's whole loop (estimate, scale, rebuild) on coarse tables and a
-  // coarse twin: quick enough for the sanitizer build, where the nine-case
-  // acceptance test above is left out (CMakePresets.json, host-asan).
-  model::GripperConfig config = model::load_preset("paper");
-  config.twin.elements_per_segment = 2;
+// A coarse twin (two elements per segment) and coarse tables: quick enough
+// for the sanitizer build.
+struct CoarseCase {
+  model::GripperConfig config;
   std::vector<RecordedGrasp> grasps;
+  sensing::TableOptions tables;
+};
+
+CoarseCase coarse_case(double modulus_error, double pulley_radius_error) {
+  CoarseCase c{model::load_preset("paper"), {}, {}};
+  c.config.twin.elements_per_segment = 2;
   for (int node : {12, 14}) {
     twin::GraspCase g;
     g.diameter_mm = 90.0;
     g.contact_node = node;
     g.seed = 7;
-    g.modulus_error = 0.15;
-    grasps.push_back(recorded_grasp(twin::simulate_grasp(config, g), "coarse"));
+    g.modulus_error = modulus_error;
+    g.pulley_radius_error = pulley_radius_error;
+    c.grasps.push_back(recorded_grasp(twin::simulate_grasp(c.config, g), "coarse"));
   }
-  sensing::TableOptions coarse;
-  coarse.columns = 10;
-  coarse.levels = 12;
-  coarse.elements_per_segment = 2;
-  const ModulusFit fit = fit_modulus(config, grasps, 2, coarse);
+  c.tables.columns = 10;
+  c.tables.levels = 12;
+  c.tables.elements_per_segment = 2;
+  return c;
+}
+
+TEST(Calibration, TheFitLoopConvergesOnCoarseTables) {
+  // The fit's whole loop (estimate, scale, rebuild), in the sanitizer build
+  // too, where the nine-case acceptance test above is left out
+  // (CMakePresets.json, host-asan).
+  const CoarseCase c = coarse_case(0.15, 0.0);
+  const ModulusFit fit = fit_modulus(c.config, c.grasps, 2, c.tables);
   EXPECT_NEAR(fit.factor, 1.15, 0.05 * 1.15);
   EXPECT_LE(fit.iterations, 5);
   EXPECT_EQ(fit.finger_factors.size(), 6u);
@@ -107,29 +119,46 @@ TEST(Calibration, TheFitLoopConvergesOnCoarseTables) {
 
 TEST(Calibration, APulleyRadiusBeyondTheSearchIsNamedNotClamped) {
   // The rope 40 % further out than the config says: outside 0.8 … 1.25.
-  model::GripperConfig config = model::load_preset("paper");
-  config.twin.elements_per_segment = 2;
-  std::vector<RecordedGrasp> grasps;
-  for (int node : {12, 14}) {
-    twin::GraspCase g;
-    g.diameter_mm = 90.0;
-    g.contact_node = node;
-    g.seed = 7;
-    g.pulley_radius_error = 0.4;
-    grasps.push_back(recorded_grasp(twin::simulate_grasp(config, g), "coarse"));
-  }
-  sensing::TableOptions coarse;
-  coarse.columns = 10;
-  coarse.levels = 12;
-  coarse.elements_per_segment = 2;
+  const CoarseCase c = coarse_case(0.0, 0.4);
   try {
-    fit_modulus(config, grasps, 2, coarse, true);
+    fit_modulus(c.config, c.grasps, 2, c.tables, true);
     ADD_FAILURE() << "a radius 40 % off was fitted";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("pulley radius factor ran to the search's edge"),
               std::string::npos)
         << e.what();
   }
+}
+
+TEST(Calibration, GraspsWithNoObjectEstimateAreNamedByBothReferenceFreeFits) {
+  // A log in which the finger never touches anything.
+  RecordedGrasp still;
+  still.source = "still";
+  for (int k = 0; k < 400; ++k) {
+    twin::TwinSample s;
+    s.time_s = 0.001 * k;
+    for (auto& f : s.fingers) f.adc_code = 2048;
+    still.run.samples.push_back(s);
+    still.reference_force_n.push_back({0.0, 0.0, 0.0});
+  }
+  const CoarseCase c = coarse_case(0.0, 0.0);
+  const auto message = [](const auto& fit) {
+    try {
+      fit();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::vector<RecordedGrasp> grasps{still};
+  EXPECT_NE(message([&] {
+              fit_pulley_known_diameter(c.config, grasps, 90.0, 2, c.tables);
+            }).find("no finger of the 1 grasps has an object estimate"),
+            std::string::npos);
+  EXPECT_NE(message([&] {
+              fit_modulus_known_stiffness(c.config, grasps, 2.0, 2, c.tables);
+            }).find("no finger of the 1 grasps has an object estimate"),
+            std::string::npos);
 }
 
 TEST(Calibration, ARigidObjectOfKnownDiameterGivesThePulleyRadiusWithoutAForceSensor) {
