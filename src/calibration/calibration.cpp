@@ -578,22 +578,22 @@ ModulusFit fit_pulley_known_diameter(const model::GripperConfig& config,
   }
   const double b = 0.5 * (lo + hi);
   const sensing::ObjectEstimate at_b = combined_at(b);
+  // The fingers' compliances at b, before the slope's probes replace them.
+  std::vector<double> per_finger;
+  for (const sensing::ObjectEstimate& e : estimates)
+    per_finger.push_back(static_cast<double>(e.compliance_mm_per_n));
   ModulusFit fit;
   fit.modulus_fitted = false;
   fit.factor = 1.0;
   fit.modulus_mpa = config.material.youngs_modulus_mpa;
   fit.object_diameter_mm = object_diameter_mm;
-  fit.samples = static_cast<long>(estimates.size());
+  fit.samples = static_cast<long>(per_finger.size());
   fit.iterations = 1;
   // The slope over ±1 %, and C's error: the larger of its scatter and the
   // spread of the fingers' estimates.
   const double h = 0.01;
   const double slope =  // −dC/db: C falls with b
       (combined_at(b - h).compliance_mm_per_n - combined_at(b + h).compliance_mm_per_n) / (2.0 * h);
-  std::vector<double> per_finger;
-  for (const sensing::ObjectEstimate& e :
-       object_estimates(sensing::with_pulley_radius_factor(tables, b), grasps))
-    per_finger.push_back(static_cast<double>(e.compliance_mm_per_n));
   const double sigma_c =
       std::max(static_cast<double>(at_b.sigma_mm_per_n), mean_stderr(per_finger));
   fit.pulley_radius_fitted = true;

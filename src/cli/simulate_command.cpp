@@ -133,11 +133,13 @@ int run_simulate(const SimulateOptions& o) {
     // The object as the studio shows it: the fingers combined.
     const sensing::ObjectEstimate object =
         sensing::combine_object_estimates(per_finger, twin::kFingerCount);
-    j["estimate_object"] = {{"levels", object.levels},
-                            {"compliance_mm_per_n", object.compliance_mm_per_n},
-                            {"compliance_sigma_mm_per_n", object.sigma_mm_per_n},
-                            {"total_sigma_mm_per_n", sensing::object_total_sigma_mm_per_n(object)},
-                            {"stiffness_n_per_mm", sensing::object_stiffness_n_per_mm(object)}};
+    j["estimate_object"] = {
+        {"levels", object.levels},
+        {"compliance_mm_per_n", object.compliance_mm_per_n},
+        {"compliance_sigma_mm_per_n", object.sigma_mm_per_n},
+        {"total_sigma_mm_per_n", sensing::object_total_sigma_mm_per_n(object)},
+        {"stiffness_n_per_mm", sensing::object_stiffness_n_per_mm(object)},
+        {"stiffer_than_n_per_mm", sensing::object_stiffer_than_n_per_mm(object)}};
   }
   if (o.json) {
     std::cout << j.dump(2) << "\n";
@@ -199,7 +201,7 @@ int run_simulate(const SimulateOptions& o) {
       } else {
         std::printf(
             "  the object (fingers combined): %.4f +- %.4f mm/N, rigid (stiffer than %.0f N/mm)\n",
-            c, sigma, 1.0 / ((c > 0.0 ? c : 0.0) + 2.0 * sigma));
+            c, sigma, object["stiffer_than_n_per_mm"].get<double>());
       }
     }
   }

@@ -500,6 +500,11 @@ float object_total_sigma_mm_per_n(const ObjectEstimate& e) {
                    kObjectModelSigmaMmPerN * kObjectModelSigmaMmPerN + relative * relative);
 }
 
+float object_stiffer_than_n_per_mm(const ObjectEstimate& e) {
+  const float c = e.compliance_mm_per_n > 0.0f ? e.compliance_mm_per_n : 0.0f;
+  return 1.0f / (c + 2.0f * object_total_sigma_mm_per_n(e));
+}
+
 float object_stiffness_n_per_mm(const ObjectEstimate& e) {
   if (e.levels == 0) return 0.0f;
   return e.compliance_mm_per_n > 2.0f * object_total_sigma_mm_per_n(e)

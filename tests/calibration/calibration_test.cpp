@@ -79,6 +79,13 @@ TEST(Calibration, APulleyRadiusOffIsFittedWithTheModulus) {
   EXPECT_GT(modulus_only.model_overall.score().mean_rel_error, after + 0.005);
 }
 
+// A twin grasp as a real board's log has it: no reference force.
+RecordedGrasp without_reference(const twin::GraspRun& run, const std::string& source) {
+  RecordedGrasp r = recorded_grasp(run, source);
+  for (auto& row : r.reference_force_n) row.fill(std::numeric_limits<double>::quiet_NaN());
+  return r;
+}
+
 // A coarse twin (two elements per segment) and coarse tables: quick enough
 // for the sanitizer build.
 struct CoarseCase {
@@ -174,9 +181,7 @@ TEST(Calibration, ARigidObjectOfKnownDiameterGivesThePulleyRadiusWithoutAForceSe
     g.seed = seed++;
     g.modulus_error = 0.15;
     g.pulley_radius_error = 0.05;
-    RecordedGrasp r = recorded_grasp(twin::simulate_grasp(config, g), "rigid 90 mm");
-    for (auto& ref : r.reference_force_n) ref.fill(std::numeric_limits<double>::quiet_NaN());
-    grasps.push_back(std::move(r));
+    grasps.push_back(without_reference(twin::simulate_grasp(config, g), "rigid 90 mm"));
   }
   const ModulusFit fit = fit_pulley_known_diameter(config, grasps, 90.0);
   std::printf("pulley radius factor %.4f +- %.4f (twin 1.05), %ld finger estimates\n",
@@ -355,9 +360,7 @@ TEST(Calibration, WithoutAForceSensorAnObjectOfKnownStiffnessGivesTheModulus) {
     g.seed = static_cast<std::uint64_t>(21 + i++);
     g.modulus_error = 0.15;
     g.object_stiffness_n_per_mm = 2.0;
-    RecordedGrasp r = recorded_grasp(twin::simulate_grasp(config, g), "known stiffness");
-    for (auto& row : r.reference_force_n) row.fill(std::numeric_limits<double>::quiet_NaN());
-    grasps.push_back(std::move(r));
+    grasps.push_back(without_reference(twin::simulate_grasp(config, g), "known stiffness"));
   }
   const ModulusFit fit = fit_modulus_known_stiffness(config, grasps, 2.0);
   std::printf("reference-free: factor %.4f +- %.4f (twin 1.15), %d iterations\n", fit.factor,

@@ -62,6 +62,11 @@ float object_total_sigma_mm_per_n(const ObjectEstimate& e);
 // above zero (not more than twice its whole standard error).
 float object_stiffness_n_per_mm(const ObjectEstimate& e);
 
+// For an estimate read as rigid: the stiffness it is surely above, 1 / (C +
+// 2 σ_total), with C below zero taken as 0 (noise or bias, not more than
+// rigid).
+float object_stiffer_than_n_per_mm(const ObjectEstimate& e);
+
 // One object under several fingers: the inverse-variance weighted mean of
 // the estimates that have one (levels > 0); levels is their smallest.
 ObjectEstimate combine_object_estimates(const ObjectEstimate* estimates, int count);

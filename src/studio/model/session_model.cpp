@@ -249,12 +249,8 @@ std::string describe_object(const Sample& sample) {
     std::snprintf(text, sizeof text, "%.2f N/mm ± %.0f %%", static_cast<double>(k),
                   100.0 * static_cast<double>(sigma / e.compliance_mm_per_n));
   } else {
-    // Not told from rigid: at most C + 2σ of give per newton (C below zero
-    // is noise or bias, not more than rigid).
-    const float bound =
-        (e.compliance_mm_per_n > 0.0f ? e.compliance_mm_per_n : 0.0f) + 2.0f * sigma;
     std::snprintf(text, sizeof text, "rigid (stiffer than %.0f N/mm)",
-                  static_cast<double>(1.0f / bound));
+                  static_cast<double>(sensing::object_stiffer_than_n_per_mm(e)));
   }
   return text;
 }

@@ -197,7 +197,7 @@ void log_state(const core::GripperCore& core, core::State was, std::uint32_t tim
 }
 
 int run() {
-  // A board would need these clocks and pins; QEMU ignores them (stubs).
+  // A board needs these clocks and pins; QEMU accepts the writes and ignores them.
   board::rcc_apb2enr() = board::rcc_apb2enr() | board::kApb2EnIopa | board::kApb2EnUsart1;
   board::gpioa_crh() = (board::gpioa_crh() & ~0x0000'0FF0u) | 0x0000'04A0u;
 
