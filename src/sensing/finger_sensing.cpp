@@ -12,6 +12,8 @@ constexpr float kInfinity = std::numeric_limits<float>::infinity();
 constexpr float kPaperMinTurnRad = 0.3f * 3.14159265f / 180.0f;
 // A location fit this uncertain is flagged as not observable.
 constexpr float kUnobservableSigmaMm = 3.0f;
+// The paper method refreshes this many nodes' mismatches an update, in turn.
+constexpr int kPaperNodesPerUpdate = 2;
 
 float clampf(float v, float lo, float hi) {
   return v < lo ? lo : (v > hi ? hi : v);
@@ -143,6 +145,26 @@ float two_sin_half(float x) {
   return 2.0f * std::sin(0.5f * x);
 }
 
+// sin x and 1 − cos x: their Taylor series up to 1 rad (the first term
+// left out is below 3·10⁻⁸ of the value, under a float's step), the
+// library's functions beyond. A soft-float sine and cosine cost the M3
+// about as much as the rest of the paper's update.
+void sine_and_versine(float x, float* sine, float* versine) {
+  if (std::fabs(x) <= 1.0f) {
+    const float z = x * x;
+    *sine = x + x * z *
+                    (-1.0f / 6.0f +
+                     z * (1.0f / 120.0f + z * (-1.0f / 5040.0f + z * (1.0f / 362880.0f))));
+    *versine =
+        z * (0.5f + z * (-1.0f / 24.0f +
+                         z * (1.0f / 720.0f + z * (-1.0f / 40320.0f + z * (1.0f / 3628800.0f)))));
+    return;
+  }
+  *sine = std::sin(x);
+  const float h = std::sin(0.5f * x);
+  *versine = 2.0f * h * h;
+}
+
 int nearest_node(const SensingTables& t, float s_mm) {
   int best = 0;
   float best_d = kInfinity;
@@ -255,6 +277,10 @@ void FingerSensing::start_contact(const SensingTables& t, float angle, std::uint
   outliers_ = 0;
   column_ = column_of_s(t, t.nodes[t.prior_node_index].s_mm);
   paper_node_ = t.prior_node_index;
+  for (float& m : paper_mismatch_) m = kInfinity;
+  paper_cursor_ = 0;
+  paper_confidence_ = 0.0f;
+  paper_confidence_for_ = -1.0f;
   sigma_s_mm_ = 0.0f;
   fit_chi_ = 0.0f;
   fit_confidence_ = 0.0f;
@@ -827,40 +853,48 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, flo
   const float rope_mm = smoothed_ * d.rope_mm_per_count;
   // The base turns by −turn in the finger frame at moment b: the tip's chord
   // is |R(−turn)·(T₀ + u) − T₀| = |u + T₀ − R(turn)·T₀| = |u + W|, with
-  // W = ((1 − cos)·x₀ + sin·y₀, (1 − cos)·y₀ − sin·x₀) and 1 − cos = 2 sin²(turn/2)
-  // (no cancellation against T₀).
-  const float sh = std::sin(0.5f * turn);
-  const float ch = std::cos(0.5f * turn);
-  const float s = 2.0f * sh * ch;
-  const float one_minus_c = 2.0f * sh * sh;
+  // W = ((1 − cos)·x₀ + sin·y₀, (1 − cos)·y₀ − sin·x₀) (1 − cos by its own
+  // series: no cancellation against T₀).
+  float s = 0.0f, one_minus_c = 0.0f;
+  sine_and_versine(turn, &s, &one_minus_c);
   const float wx = one_minus_c * t.tip_x_mm + s * t.tip_y_mm;
   const float wy = one_minus_c * t.tip_y_mm - s * t.tip_x_mm;
-  // The mismatch |chord / den − FD| as the fraction num / den (den > 0).
-  float best_num = kInfinity, best_den = 1.0f;
-  int best = -1;
-  bool decided = false;
-  for (int i = 0; i < t.node_count; ++i) {
+  // A few nodes a tick, in turn (docs/sensing.md §3: all twelve on every
+  // tick were half of the M3's sensing update): each node's mismatch
+  // |chord / den − FD| is at most 12 / 2 − 1 = 5 ticks old.
+  const int count = t.node_count;
+  for (int c = 0; c < kPaperNodesPerUpdate && c < count; ++c) {
+    const int i = paper_cursor_ < count ? paper_cursor_ : 0;
+    paper_cursor_ = static_cast<std::uint8_t>(i + 1 < count ? i + 1 : 0);
+    paper_mismatch_[i] = kInfinity;  // not a candidate (no press, or the top has not turned)
     const PaperNode& n = t.nodes[i];
     const float force = rope_mm * d.n_per_rope_mm[i];
     if (!(force > 0.0f)) continue;
     const float top_turn = std::fabs(force * n.tip_rotation_rad_per_n - turn);
     if (top_turn < kPaperMinTurnRad) continue;
-    decided = true;
     const float dx = wx + force * n.tip_dx_mm_per_n;
     const float dy = wy + force * n.tip_dy_mm_per_n;
     const float chord = std::sqrt(dx * dx + dy * dy);
     const float den = two_sin_half(top_turn);
-    const float num = std::fabs(chord - den * n.distance_to_tip_mm);
-    if (num * best_den < best_num * den) {
-      best_num = num;
-      best_den = den;
+    paper_mismatch_[i] = std::fabs(chord - den * n.distance_to_tip_mm) / den;
+  }
+  int best = -1;
+  float best_mismatch = kInfinity;
+  for (int i = 0; i < count; ++i) {
+    if (paper_mismatch_[i] < best_mismatch) {
+      best_mismatch = paper_mismatch_[i];
       best = i;
     }
   }
   e.flags = kFlagNone;
-  if (decided && best >= 0) {
+  if (best >= 0) {
+    // The confidence changes only with the best node's mismatch.
+    if (best != paper_node_ || best_mismatch != paper_confidence_for_) {
+      paper_confidence_for_ = best_mismatch;
+      paper_confidence_ = std::exp(-best_mismatch * d.inv_spacing_mm);
+    }
     paper_node_ = static_cast<std::uint8_t>(best);
-    e.confidence = std::exp(-(best_num / best_den) * d.inv_spacing_mm);
+    e.confidence = paper_confidence_;
   } else {
     e.flags |= kFlagLocationPending;
     e.confidence = 0.0f;

@@ -170,6 +170,62 @@ TEST(FingerSensing, PaperMethodWaitsForTheTopToTurnThenReadsEq6AtItsNode) {
   EXPECT_FLOAT_EQ(end.paper.position_s_mm, t.nodes[i].s_mm);
 }
 
+// The paper method refreshes a few nodes a tick in turn (docs/sensing.md
+// §3): once the signal holds, its node and confidence are those of the
+// exhaustive search over all twelve, in double precision.
+TEST(FingerSensing, PaperMethodsNodeIsTheExhaustiveChoiceOnceTheSignalHolds) {
+  SensingTables t = synthetic_tables();
+  t.node_count = 12;
+  for (int i = 0; i < t.node_count; ++i) {
+    PaperNode& n = t.nodes[i];
+    const float f = static_cast<float>(i);
+    n.node_id = static_cast<std::int16_t>(11 + i);
+    n.s_mm = 10.0f + 8.0f * f;
+    n.distance_to_tip_mm = n.s_mm;
+    n.k_i9_n_per_mm = 2.0f + 0.5f * f;
+    n.rope_mm_per_n = (12.0f - 0.4f * f) / t.counts_per_rope_mm;
+    n.tip_dx_mm_per_n = 0.6f / n.k_i9_n_per_mm;
+    n.tip_dy_mm_per_n = -0.1f / n.k_i9_n_per_mm;
+    n.tip_rotation_rad_per_n = -0.004f - 0.0004f * f;
+  }
+  t.prior_node_index = 5;
+  for (float slope : {600.0f, 1500.0f, 4000.0f}) {
+    Stream s;
+    s.noise = 0.0f;
+    s.slope = slope;
+    s.stop_after = 1300;
+    const StreamRun r = feed(t, s, 1360);
+    const FingerReadout& end = r.readouts.back();
+    ASSERT_TRUE(end.contact) << slope;
+    // The reference: every node with a press and a turned top, FD against
+    // its own distance (docs/sensing.md §3).
+    const double rope_mm = end.rope_counts / t.counts_per_rope_mm;
+    const double turn = end.turn_since_contact_rad;
+    const double wx = (1.0 - std::cos(turn)) * t.tip_x_mm + std::sin(turn) * t.tip_y_mm;
+    const double wy = (1.0 - std::cos(turn)) * t.tip_y_mm - std::sin(turn) * t.tip_x_mm;
+    int best = -1;
+    double best_m = 1e30;
+    for (int i = 0; i < t.node_count; ++i) {
+      const PaperNode& n = t.nodes[i];
+      const double force = rope_mm / n.rope_mm_per_n;
+      const double top = std::fabs(force * n.tip_rotation_rad_per_n - turn);
+      if (!(force > 0.0) || top < 0.3 * 3.14159265358979 / 180.0) continue;
+      const double chord =
+          std::hypot(wx + force * n.tip_dx_mm_per_n, wy + force * n.tip_dy_mm_per_n);
+      const double m = std::fabs(chord / (2.0 * std::sin(0.5 * top)) - n.distance_to_tip_mm);
+      if (m < best_m) {
+        best_m = m;
+        best = i;
+      }
+    }
+    ASSERT_GE(best, 0) << slope;
+    EXPECT_EQ(end.paper.flags & kFlagLocationPending, 0) << slope;
+    EXPECT_EQ(end.paper.node_id, t.nodes[best].node_id) << slope;
+    const double spacing = (t.nodes[11].s_mm - t.nodes[0].s_mm) / 11.0;
+    EXPECT_NEAR(end.paper.confidence, std::exp(-best_m / spacing), 1e-4) << slope;
+  }
+}
+
 TEST(FingerSensing, WrappedCodesGiveTheSameEstimateAsUnwrapped) {
   const SensingTables t = synthetic_tables();
   Stream plain;

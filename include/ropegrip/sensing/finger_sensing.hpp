@@ -203,7 +203,14 @@ class FingerSensing {
   float object_best_sse_ = 0.0f;
   ObjectEstimate object_best_;
   std::uint8_t paper_node_ = 0;  // index into tables.nodes
-  std::uint8_t outliers_ = 0;    // readings in a row rejected by the glitch gate
+  // Each node's |FD − its distance to the tip| (mm) at its last refresh, the
+  // paper method's node choice; infinite: no candidate (no press, or the
+  // top has not turned yet). Refreshed a few nodes a tick, in turn.
+  float paper_mismatch_[kMaxContactNodes] = {};
+  std::uint8_t paper_cursor_ = 0;  // the next node to refresh
+  float paper_confidence_ = 0.0f;
+  float paper_confidence_for_ = -1.0f;  // the mismatch paper_confidence_ is for
+  std::uint8_t outliers_ = 0;           // readings in a row rejected by the glitch gate
 };
 
 class GripperSensing {
