@@ -13,7 +13,7 @@ constexpr float kPaperMinTurnRad = 0.3f * 3.14159265f / 180.0f;
 // A location fit this uncertain is flagged as not observable.
 constexpr float kUnobservableSigmaMm = 3.0f;
 // The paper method refreshes this many nodes' mismatches an update, in turn.
-constexpr int kPaperNodesPerUpdate = 2;
+constexpr int kPaperNodesPerUpdate = 1;
 
 float clampf(float v, float lo, float hi) {
   return v < lo ? lo : (v > hi ? hi : v);
@@ -165,21 +165,26 @@ void sine_and_versine(float x, float* sine, float* versine) {
   *versine = 2.0f * h * h;
 }
 
-int nearest_node(const SensingTables& t, float s_mm) {
-  int best = 0;
-  float best_d = kInfinity;
-  // s increases along the nodes (check_tables): the distance falls, then
-  // rises; the first node farther than the best ends the search.
-  for (int i = 0; i < t.node_count; ++i) {
-    const float d = std::fabs(t.nodes[i].s_mm - s_mm);
-    if (d < best_d) {
-      best_d = d;
-      best = i;
-    } else if (d > best_d) {
-      break;
-    }
+// The node nearest to s, the lower one of a tie, walking from node `from`
+// (the last answer: the contact moves little from tick to tick). s
+// increases along the nodes (check_tables), so the distance falls, then
+// rises, and the walk ends where it would rise.
+int nearest_node(const SensingTables& t, float s_mm, int from) {
+  int i = from < t.node_count ? (from > 0 ? from : 0) : t.node_count - 1;
+  float d = std::fabs(t.nodes[i].s_mm - s_mm);
+  while (i > 0) {
+    const float lower = std::fabs(t.nodes[i - 1].s_mm - s_mm);
+    if (lower > d) break;
+    d = lower;
+    --i;
   }
-  return best;
+  while (i + 1 < t.node_count) {
+    const float upper = std::fabs(t.nodes[i + 1].s_mm - s_mm);
+    if (!(upper < d)) break;
+    d = upper;
+    ++i;
+  }
+  return i;
 }
 
 float column_s(const SensingTables& t, float column) {
@@ -239,7 +244,13 @@ void DriveTracker::reset() {
 }
 
 float DriveTracker::update(const SensingTables& t, std::int32_t microsteps) {
-  const float travel = static_cast<float>(microsteps) / t.microsteps_per_mm;
+  // The division once per tables, not once a tick (soft float on the M3);
+  // reset() forgets it (tables replaced in place).
+  if (scale_for_ != &t) {
+    scale_for_ = &t;
+    mm_per_microstep_ = 1.0f / t.microsteps_per_mm;
+  }
+  const float travel = static_cast<float>(microsteps) * mm_per_microstep_;
   if (!started_) {
     // As after an opening move: the links sit where the sleeve is, with the
     // whole play to take up before closing moves them (the twin's Backlash).
@@ -276,6 +287,8 @@ void FingerSensing::start_contact(const SensingTables& t, float angle, std::uint
   fit_levels_ = 0;
   outliers_ = 0;
   column_ = column_of_s(t, t.nodes[t.prior_node_index].s_mm);
+  first_contact_s_mm_ = column_s(t, column_);
+  model_node_ = t.prior_node_index;
   paper_node_ = t.prior_node_index;
   for (float& m : paper_mismatch_) m = kInfinity;
   paper_cursor_ = 0;
@@ -289,6 +302,7 @@ void FingerSensing::start_contact(const SensingTables& t, float angle, std::uint
   out_.object = ObjectEstimate{};
   object_pair_ = -1;
   object_swept_levels_ = 0;
+  fit_pending_ = false;
 }
 
 void LineSmoother::add(float x, float y, float window_readings) {
@@ -367,7 +381,9 @@ void FingerSensing::record_levels(const SensingTables& t, float angle) {
   }
   last_angle_ = angle;
   last_smoothed_ = smoothed_;
-  if (crossed && levels_seen_ >= 2) fit_location(t);
+  // The fit itself runs in update(), when this finger may (GripperSensing
+  // lets one finger an update run a fit).
+  if (crossed && levels_seen_ >= 2) fit_pending_ = true;
 }
 
 namespace {
@@ -476,14 +492,14 @@ bool fit_object_pair(const SensingTables& t, int j, int n_seen, const float* lev
 
 }  // namespace
 
-void FingerSensing::step_object_fit(const SensingTables& t, bool drive_moving) {
+bool FingerSensing::step_object_fit(const SensingTables& t, bool drive_moving) {
   // One pair of columns per reading, and only while the drive is still (the
   // grasp holding or paused): the sweep over every pair costs too much for
   // one control tick on the MCU, and all the levels are in by then. A new
   // level starts it again.
-  if (!fitted_ || levels_seen_ < kMinObjectLevels) return;
+  if (!fitted_ || levels_seen_ < kMinObjectLevels) return false;
   if (object_pair_ < 0) {
-    if (drive_moving || levels_seen_ == object_swept_levels_) return;
+    if (drive_moving || levels_seen_ == object_swept_levels_) return false;
     object_pair_ = 0;
     object_sweep_levels_ = levels_seen_;
     object_best_sse_ = kInfinity;
@@ -491,7 +507,7 @@ void FingerSensing::step_object_fit(const SensingTables& t, bool drive_moving) {
   }
   if (levels_seen_ != object_sweep_levels_) {
     object_pair_ = -1;
-    return;
+    return false;
   }
   fit_object_pair(t, object_pair_, levels_seen_, level_angle_, &object_best_sse_, &object_best_);
   if (++object_pair_ + 1 >= t.column_count) {
@@ -499,6 +515,7 @@ void FingerSensing::step_object_fit(const SensingTables& t, bool drive_moving) {
     object_swept_levels_ = object_sweep_levels_;
     object_pair_ = -1;
   }
+  return true;
 }
 
 ObjectEstimate combine_object_estimates(const ObjectEstimate* estimates, int count) {
@@ -643,6 +660,7 @@ void FingerSensing::fit_location(const SensingTables& t) {
   best_sse *= sse_scale;
   best_spread *= kRotationScale * kRotationScale * inv_n;
   column_ = static_cast<float>(best_j) + best_u;
+  first_contact_s_mm_ = column_s(t, column_);
   const std::uint8_t a = t.column_levels[best_j], b = t.column_levels[best_j + 1];
   fit_levels_ = a < b ? a : b;
   // Expected scatter of a level's angle: the smoothed signal's noise over
@@ -810,8 +828,9 @@ void FingerSensing::estimate_model(const SensingTables& t) {
   }
   e.force_n = force;
   e.position_s_mm = position;
-  e.first_contact_s_mm = column_s(t, column_);
-  e.node_id = t.nodes[nearest_node(t, e.position_s_mm)].node_id;
+  e.first_contact_s_mm = first_contact_s_mm_;
+  model_node_ = static_cast<std::uint8_t>(nearest_node(t, e.position_s_mm, model_node_));
+  e.node_id = t.nodes[model_node_].node_id;
   if (!fitted_) {
     e.confidence = 0.0f;
     return;
@@ -861,7 +880,7 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, flo
   const float wy = one_minus_c * t.tip_y_mm - s * t.tip_x_mm;
   // A few nodes a tick, in turn (docs/sensing.md §3: all twelve on every
   // tick were half of the M3's sensing update): each node's mismatch
-  // |chord / den − FD| is at most 12 / 2 − 1 = 5 ticks old.
+  // |chord / den − FD| is at most 11 ticks old.
   const int count = t.node_count;
   for (int c = 0; c < kPaperNodesPerUpdate && c < count; ++c) {
     const int i = paper_cursor_ < count ? paper_cursor_ : 0;
@@ -917,6 +936,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const DriveTr
 const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived& derived,
                                            const DriveTracker& drive, std::uint16_t adc_code,
                                            std::uint32_t time_us) {
+  heavy_used_ = false;
   if (!has_first_) {
     has_first_ = true;
     first_code_ = adc_code;
@@ -959,7 +979,15 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   }
   smooth(t, derived, angle, counts);
   record_levels(t, angle);
-  if (object_turn_) step_object_fit(t, drive.moving());
+  // At most one fit an update: the location fit a new level asks for, or
+  // else one pair of the object fit's sweep (docs/sensing.md §4, §7).
+  if (heavy_allowed_ && fit_pending_) {
+    fit_location(t);
+    fit_pending_ = false;
+    heavy_used_ = true;
+  } else if (heavy_allowed_ && object_turn_) {
+    heavy_used_ = step_object_fit(t, drive.moving());
+  }
   out_.rope_counts = static_cast<float>(t.rope_sign) * smoothed_;
   out_.turn_since_contact_rad = angle - contact_angle_;
   // Moment c: the drive has held still long enough for the signal to settle.
@@ -980,6 +1008,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
       out_.model = ContactEstimate{};
       out_.paper = ContactEstimate{};
       out_.object = ObjectEstimate{};
+      fit_pending_ = false;
       inside_ = 0;
     }
   } else {
@@ -993,6 +1022,7 @@ void GripperSensing::reset() {
   for (FingerSensing& f : fingers_) f.reset();
   derived_for_ = nullptr;
   object_turn_ = 0;
+  fit_waiting_ = false;
 }
 
 void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps,
@@ -1002,12 +1032,22 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
     derived_for_ = &tables;
   }
   drive_.update(tables, microsteps);
-  // The fingers take turns at the object fit's sweep (one pair per turn):
-  // three sweeping in one tick would triple its cost (docs/sensing.md §7).
+  // One fit an update over the three fingers: several fitting in one tick
+  // would add up their costs (docs/sensing.md §4). A fit a finger could not
+  // run waits for the next update, which runs no object-fit step (fingers
+  // cross levels tens of ticks apart, so a fit waits a tick or two); the
+  // fingers take turns at the object fit's sweep, one pair a turn.
   object_turn_ = static_cast<std::uint8_t>(object_turn_ + 1 < kFingerCount ? object_turn_ + 1 : 0);
+  const bool waiting = fit_waiting_;
+  fit_waiting_ = false;
+  bool free = true;
   for (int i = 0; i < kFingerCount; ++i) {
-    fingers_[i].object_turn_ = i == object_turn_;
-    fingers_[i].update(tables, derived_, drive_, adc_codes[i], time_us);
+    FingerSensing& f = fingers_[i];
+    f.object_turn_ = i == object_turn_ && !waiting;
+    f.heavy_allowed_ = free;
+    f.update(tables, derived_, drive_, adc_codes[i], time_us);
+    free = free && !f.heavy_used_;
+    fit_waiting_ = fit_waiting_ || f.fit_pending_;
   }
 }
 

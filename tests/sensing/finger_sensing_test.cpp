@@ -369,5 +369,51 @@ TEST(FingerSensing, WhilePendingThePositionIsTheNearestColumns) {
   EXPECT_GT(o.model.position_s_mm, 15.0f);
 }
 
+// Three fingers on the same stream cross every level in the same tick, and
+// GripperSensing lets one of them fit an update (docs/sensing.md §4): the
+// first finger fits at once and reads what a lone finger reads, the others'
+// fits wait a tick or two. Each finger is still updated exactly once a tick:
+// its smoothed signal is the lone finger's at every tick.
+TEST(GripperSensing, OneFitAnUpdateAndEveryFingerUpdatedOnceATick) {
+  const SensingTables t = synthetic_tables();
+  Stream s;
+  s.noise = 0.0f;
+  s.stop_after = 1100;
+  const StreamRun lone = feed(t, s, 1400);
+  GripperSensing g;
+  std::int32_t microsteps = 0;
+  DriveTracker drive;
+  int late_ticks = 0;  // a finger's force more than 1 % off the lone finger's
+  for (int k = 0; k < 1400; ++k) {
+    if (k >= s.still && k < s.stop_after) microsteps += s.steps_per_tick;
+    drive.update(t, microsteps);
+    const float turn = drive.finger_angle_rad() - s.contact_rad;
+    const float counts = turn > 0.0f ? s.slope * turn : 0.0f;
+    const auto code = static_cast<std::uint16_t>(std::round(s.offset + counts));
+    const std::uint16_t codes[kFingerCount] = {code, code, code};
+    g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+    const FingerReadout& ref = lone.readouts[static_cast<size_t>(k)];
+    ASSERT_EQ(g.finger(0).model.force_n, ref.model.force_n) << "tick " << k;
+    bool late = false;
+    for (int i = 0; i < kFingerCount; ++i) {
+      ASSERT_EQ(g.finger(i).rope_counts, ref.rope_counts) << "tick " << k << " finger " << i;
+      ASSERT_EQ(g.finger(i).contact, ref.contact) << "tick " << k << " finger " << i;
+      late = late || std::fabs(g.finger(i).model.force_n - ref.model.force_n) >
+                         0.01f * std::fabs(ref.model.force_n);
+    }
+    late_ticks += late ? 1 : 0;
+  }
+  // Only the ticks a fit waits, a few at each of the levels.
+  EXPECT_LT(late_ticks, 2 * t.level_count);
+  EXPECT_GT(late_ticks, 0) << "the fits of fingers 2 and 3 should wait";
+  for (int i = 1; i < kFingerCount; ++i) {
+    EXPECT_NEAR(g.finger(i).model.force_n, lone.readouts.back().model.force_n,
+                1e-3f * lone.readouts.back().model.force_n)
+        << i;
+    EXPECT_NEAR(g.finger(i).model.position_s_mm, lone.readouts.back().model.position_s_mm, 0.01f)
+        << i;
+  }
+}
+
 }  // namespace
 }  // namespace ropegrip::sensing

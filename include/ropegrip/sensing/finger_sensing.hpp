@@ -99,7 +99,9 @@ class DriveTracker {
   bool moving_ = false;
   bool has_moved_ = false;
   std::int32_t last_microsteps_ = 0;
-  float link_travel_mm_ = 0.0f;  // after the play
+  float link_travel_mm_ = 0.0f;               // after the play
+  const SensingTables* scale_for_ = nullptr;  // the tables mm_per_microstep_ is for
+  float mm_per_microstep_ = 0.0f;
   float angle_rad_ = 0.0f;
 };
 
@@ -147,7 +149,7 @@ class FingerSensing {
   void smooth(const SensingTables& t, const Derived& d, float angle, float counts);
   void record_levels(const SensingTables& t, float angle);
   void fit_location(const SensingTables& t);
-  void step_object_fit(const SensingTables& t, bool drive_moving);
+  bool step_object_fit(const SensingTables& t, bool drive_moving);  // true: fitted a pair
   void estimate_model(const SensingTables& t);
   void prepare_readout(const SensingTables& t, int below);
   void estimate_paper(const SensingTables& t, const Derived& d, float angle);
@@ -176,7 +178,9 @@ class FingerSensing {
   // Finger angle at which the smoothed signal first crossed each level.
   std::uint8_t levels_seen_ = 0;
   float level_angle_[kMaxLevels] = {};
-  float column_ = 0.0f;  // fitted first-contact position, in column units
+  float column_ = 0.0f;              // fitted first-contact position, in column units
+  float first_contact_s_mm_ = 0.0f;  // column_ as an arc length
+  std::uint8_t model_node_ = 0;      // the contact node nearest the model's position, last tick
   // The best few fits, weighted by their likelihood: the force is their
   // weighted mean where the rope cannot yet tell the location apart.
   static constexpr int kHypotheses = 4;
@@ -196,8 +200,11 @@ class FingerSensing {
   float readout_position_[3] = {};
   bool fitted_ = false;
   // The object fit's sweep over the column pairs (docs/sensing.md §7).
-  bool object_turn_ = true;       // may step the object fit now (GripperSensing: fingers in turn)
-  std::int8_t object_pair_ = -1;  // next pair to fit; −1: no sweep running
+  bool object_turn_ = true;    // may step the object fit now (GripperSensing: fingers in turn)
+  bool fit_pending_ = false;   // a new level asks for the location fit
+  bool heavy_allowed_ = true;  // may run a fit this update (GripperSensing: one finger an update)
+  bool heavy_used_ = false;    // ran one this update
+  std::int8_t object_pair_ = -1;          // next pair to fit; −1: no sweep running
   std::uint8_t object_sweep_levels_ = 0;  // levels the running sweep is for
   std::uint8_t object_swept_levels_ = 0;  // levels of the last finished sweep
   float object_best_sse_ = 0.0f;
@@ -229,6 +236,7 @@ class GripperSensing {
   const SensingTables* derived_for_ = nullptr;
   FingerSensing::Derived derived_;
   std::uint8_t object_turn_ = 0;  // the finger whose turn it is at the object fit
+  bool fit_waiting_ = false;      // a finger's location fit waits for this update
 };
 
 }  // namespace ropegrip::sensing
