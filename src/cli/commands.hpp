@@ -72,6 +72,7 @@ struct ExperimentOptions {
   bool json = false;
   bool calibrate = false;
   bool fit_pulley_radius = false;  // with calibrate
+  double table_diameter_mm = 0.0;  // > 0: the tables' rigid circle
   std::string out_dir;
 };
 int run_experiment(const ExperimentOptions& options);

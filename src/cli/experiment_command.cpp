@@ -91,6 +91,7 @@ int run_experiment(const ExperimentOptions& o) {
   options.object_stiffness_n_per_mm = o.object_stiffness_n_per_mm;
   options.threads = o.threads;
   options.calibrate_pulley_radius = o.fit_pulley_radius;
+  options.table_diameter_mm = o.table_diameter_mm;
   const model::FingerGeometry geometry = model::build_finger_geometry(config);
   for (int node : o.nodes) {
     if (!geometry.is_contact_node(node)) {
@@ -192,6 +193,7 @@ int run_experiment(const ExperimentOptions& o) {
         {"modulus_error", o.modulus_error},
         {"pulley_radius_error", o.pulley_radius_error},
         {"seed", o.seed},
+        {"table_diameter_mm", r.tables.table_diameter_mm},
         {"final_force_n", o.final_force_n > 0.0 ? o.final_force_n : config.grasp.final_force_n},
         {"cases", cases},
         {"overall", {{"paper", score_json(paper)}, {"model", score_json(model)}}},
@@ -218,9 +220,10 @@ int run_experiment(const ExperimentOptions& o) {
   }
   std::printf(
       "ropegrip experiment: %s, modulus error %+.1f %%, pulley radius error %+.1f %%, seed %llu, "
-      "%zu grasps x 3 fingers\n",
+      "%zu grasps x 3 fingers; tables for a %.1f mm circle\n",
       config.source.c_str(), 100.0 * o.modulus_error, 100.0 * o.pulley_radius_error,
-      static_cast<unsigned long long>(o.seed), r.cases.size());
+      static_cast<unsigned long long>(o.seed), r.cases.size(),
+      static_cast<double>(r.tables.table_diameter_mm));
   std::printf(
       "force errors over samples above 5 %% of each finger's peak, against the twin's "
       "true force\n\n");

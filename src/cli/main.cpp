@@ -115,6 +115,11 @@ int main(int argc, char** argv) {
       ->add_flag("--fit-pulley-radius", exp.fit_pulley_radius,
                  "with --calibrate: fit the rope's effective pulley radius too")
       ->needs(calibrate_flag);
+  experiment_cmd
+      ->add_option("--table-diameter-mm", exp.table_diameter_mm,
+                   "the estimator's tables for a rigid circle of this diameter (default 90)")
+      ->check(CLI::Range(1.0, 10000.0))
+      ->excludes(calibrate_flag);
 
   cli::CalibrateOptions cal;
   auto* calibrate_cmd = app.add_subcommand(

@@ -133,7 +133,13 @@ ExperimentResult run_experiment(const model::GripperConfig& config, const Experi
   const auto t0 = std::chrono::steady_clock::now();
   sensing::TableOptions table_options;
   table_options.threads = o.threads;
-  result.tables = sensing::build_sensing_tables(estimator_config, table_options);
+  if (o.table_diameter_mm > 0.0) table_options.table_diameter_mm = o.table_diameter_mm;
+  try {
+    result.tables = sensing::build_sensing_tables(estimator_config, table_options);
+  } catch (const std::invalid_argument& e) {
+    if (!(o.table_diameter_mm > 0.0)) throw;
+    throw std::invalid_argument(std::string("--table-diameter-mm: ") + e.what());
+  }
   result.tables_seconds = seconds_since(t0);
 
   for (double d : o.diameters_mm) {

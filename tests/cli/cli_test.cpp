@@ -152,6 +152,19 @@ TEST(Cli, SimulateEstimateSaysTheObjectsStiffness) {
   EXPECT_NE(rigid.out.find("rigid (stiffer than"), std::string::npos) << rigid.out;
 }
 
+TEST(Cli, ExperimentWithTablesForTheObjectsDiameter) {
+  // The estimator's tables for the 80 mm object itself (docs/sensing.md §6).
+  const CliRun r = run("experiment --diameters-mm 80 --nodes 11 --table-diameter-mm 80 --json");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_DOUBLE_EQ(j["table_diameter_mm"].get<double>(), 80.0);
+  ASSERT_EQ(j["cases"].size(), 2u);
+  EXPECT_LT(j["overall"]["model"]["mean_rel_error"].get<double>(), 0.06);
+  const CliRun text = run("experiment --diameters-mm 80 --nodes 11 --table-diameter-mm 80");
+  ASSERT_EQ(text.status, 0) << text.err;
+  EXPECT_NE(text.out.find("tables for a 80.0 mm circle"), std::string::npos) << text.out;
+}
+
 TEST(Cli, CalibrateFitsTheModulusFromSimulatedLogsAndWritesACheckedConfig) {
   // Two grasps of a twin whose TPU is 15 % stiffer than the config.
   std::string logs;
@@ -243,6 +256,11 @@ TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
        "pulley radius error 0.600: expected a fraction in (-0.5, 0.5)"},
       {"experiment --pulley-radius-error -0.5", "--pulley-radius-error -0.5"},
       {"experiment --fit-pulley-radius", "--fit-pulley-radius requires --calibrate"},
+      {"experiment --table-diameter-mm 80 --calibrate", "--calibrate excludes --table-diameter-mm"},
+      {"experiment --table-diameter-mm 0.5", "--table-diameter-mm"},
+      {"experiment --table-diameter-mm 300 --diameters-mm 90 --nodes 13",
+       "--table-diameter-mm: table diameter 300.0 mm: the fingers press such a circle"},
+      {"tables --table-diameter-mm 300", "table diameter 300.0 mm"},
       {"calibrate /dev/null --object-diameter-mm 90 --object-stiffness-n-per-mm 5", "excludes"},
       {"calibrate /dev/null --object-diameter-mm -90", "--object-diameter-mm"},
       {"calibrate /dev/null --fit-pulley-radius --object-stiffness-n-per-mm 5",

@@ -28,6 +28,9 @@ struct ExperimentOptions {
   int threads = 2;
   // calibration::calibrate_experiment: also fit the rope's pulley radius.
   bool calibrate_pulley_radius = false;
+  // > 0: the estimator's tables for a rigid circle of this diameter (else
+  // sensing::TableOptions' 90 mm), e.g. the object's own (docs/sensing.md §6).
+  double table_diameter_mm = 0.0;
 };
 
 // What the estimator said at one tick, per finger, for both methods.

@@ -252,9 +252,14 @@ SensingTables build_sensing_tables(const model::GripperConfig& config,
   runs.erase(std::remove_if(runs.begin(), runs.end(), [](const ColumnRun& r) { return !r.valid; }),
              runs.end());
   if (runs.size() < 2) {
-    throw std::runtime_error("sensing table: a " + std::to_string(options.table_diameter_mm) +
-                             " mm circle can be pressed to " + std::to_string(max_force) +
-                             " N at fewer than two positions along the contact flank");
+    // The circle is an input (TableOptions::table_diameter_mm): a bad one is
+    // the caller's error, not an internal one.
+    char what[200];
+    std::snprintf(what, sizeof what,
+                  "table diameter %.1f mm: the fingers press such a circle to %.1f N at fewer "
+                  "than two positions along the contact flank; expected a circle they close on",
+                  options.table_diameter_mm, max_force);
+    throw std::invalid_argument(what);
   }
 
   // The rope's sign under load, and levels common to every column: from
