@@ -753,6 +753,14 @@ std::string calibrated_config_text(const std::string& config_text, const std::st
 CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
                                           const experiment::ExperimentOptions& o,
                                           const experiment::ExperimentResult& uncalibrated) {
+  if (o.table_diameter_mm > 0.0) {
+    // Its tables are the config's own (the firmware's): a rescored
+    // experiment on other tables would compare unlike things.
+    throw std::invalid_argument(
+        "calibrate_experiment: the experiment's table diameter (" +
+        std::to_string(o.table_diameter_mm) +
+        " mm) must be left at the default: the calibration builds its tables for the config");
+  }
   const auto start = std::chrono::steady_clock::now();
   CalibratedExperiment out;
   // The twin as the experiment ran it (the same overrides).

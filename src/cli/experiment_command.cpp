@@ -15,6 +15,7 @@
 #include "ropegrip/calibration/calibration.hpp"
 #include "ropegrip/experiment/experiment.hpp"
 #include "ropegrip/model/angles.hpp"
+#include "ropegrip/sensing/offline/table_generator.hpp"
 
 namespace ropegrip::cli {
 namespace {
@@ -193,7 +194,9 @@ int run_experiment(const ExperimentOptions& o) {
         {"modulus_error", o.modulus_error},
         {"pulley_radius_error", o.pulley_radius_error},
         {"seed", o.seed},
-        {"table_diameter_mm", r.tables.table_diameter_mm},
+        {"table_diameter_mm", o.table_diameter_mm > 0.0
+                                  ? o.table_diameter_mm
+                                  : sensing::TableOptions{}.table_diameter_mm},
         {"final_force_n", o.final_force_n > 0.0 ? o.final_force_n : config.grasp.final_force_n},
         {"cases", cases},
         {"overall", {{"paper", score_json(paper)}, {"model", score_json(model)}}},

@@ -134,12 +134,9 @@ ExperimentResult run_experiment(const model::GripperConfig& config, const Experi
   sensing::TableOptions table_options;
   table_options.threads = o.threads;
   if (o.table_diameter_mm > 0.0) table_options.table_diameter_mm = o.table_diameter_mm;
-  try {
-    result.tables = sensing::build_sensing_tables(estimator_config, table_options);
-  } catch (const std::invalid_argument& e) {
-    if (!(o.table_diameter_mm > 0.0)) throw;
-    throw std::invalid_argument(std::string("--table-diameter-mm: ") + e.what());
-  }
+  // A circle the fingers cannot tabulate is an invalid_argument that names
+  // the table diameter.
+  result.tables = sensing::build_sensing_tables(estimator_config, table_options);
   result.tables_seconds = seconds_since(t0);
 
   for (double d : o.diameters_mm) {

@@ -170,6 +170,7 @@ void sine_and_versine(float x, float* sine, float* versine) {
 // increases along the nodes (check_tables), so the distance falls, then
 // rises, and the walk ends where it would rise.
 int nearest_node(const SensingTables& t, float s_mm, int from) {
+  if (t.node_count <= 1) return 0;
   int i = from < t.node_count ? (from > 0 ? from : 0) : t.node_count - 1;
   float d = std::fabs(t.nodes[i].s_mm - s_mm);
   while (i > 0) {
@@ -292,6 +293,7 @@ void FingerSensing::start_contact(const SensingTables& t, float angle, std::uint
   paper_node_ = t.prior_node_index;
   for (float& m : paper_mismatch_) m = kInfinity;
   paper_cursor_ = 0;
+  paper_fresh_ = 0;
   paper_confidence_ = 0.0f;
   paper_confidence_for_ = -1.0f;
   sigma_s_mm_ = 0.0f;
@@ -576,7 +578,7 @@ std::int32_t fit_units(float turn_rad) {
 
 }  // namespace
 
-void FingerSensing::fit_location(const SensingTables& t) {
+bool FingerSensing::fit_location(const SensingTables& t) {
   // Each column predicts the turn since contact at which every level is
   // reached; the contact angle is an unknown offset. Between columns j and
   // j+1 the prediction is interpolated linearly in u (as the force is), so
@@ -585,7 +587,7 @@ void FingerSensing::fit_location(const SensingTables& t) {
   const int n = levels_seen_;
   // Past the levels the fitted pair reaches, fewer columns could compete and
   // the fit would be pushed onto far ones: the location stays as found.
-  if (fitted_ && n > fit_levels_) return;
+  if (fitted_ && n > fit_levels_) return false;
   static_assert(kMaxLevels <= 20, "the fit's 64-bit sums hold at most 20 levels");
   constexpr float kUMax = static_cast<float>(1 << kFitShift);
   std::int32_t phi[kMaxLevels];
@@ -652,7 +654,7 @@ void FingerSensing::fit_location(const SensingTables& t) {
       best_j = j;
     }
   }
-  if (best_j < 0) return;  // every pair saturates before this level
+  if (best_j < 0) return false;  // every pair saturates before this level
   // Back to rad²: e's unit is kRotationScale / 2^kFitShift, Δ's kRotationScale.
   const float inv_n = 1.0f / static_cast<float>(n);
   const float e_unit = kRotationScale / static_cast<float>(1 << kFitShift);
@@ -686,6 +688,7 @@ void FingerSensing::fit_location(const SensingTables& t) {
   fit_confidence_ = location * fit;
   fitted_ = true;
   readout_below_ = -1;
+  return true;
 }
 
 void FingerSensing::prepare_readout(const SensingTables& t, int below) {
@@ -878,9 +881,9 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, flo
   sine_and_versine(turn, &s, &one_minus_c);
   const float wx = one_minus_c * t.tip_x_mm + s * t.tip_y_mm;
   const float wy = one_minus_c * t.tip_y_mm - s * t.tip_x_mm;
-  // A few nodes a tick, in turn (docs/sensing.md §3: all twelve on every
-  // tick were half of the M3's sensing update): each node's mismatch
-  // |chord / den − FD| is at most 11 ticks old.
+  // One node a tick, in turn (docs/sensing.md §3: all twelve on every tick
+  // were half of the M3's sensing update): each node's mismatch
+  // |chord / den − FD| is at most node_count − 1 ticks old.
   const int count = t.node_count;
   for (int c = 0; c < kPaperNodesPerUpdate && c < count; ++c) {
     const int i = paper_cursor_ < count ? paper_cursor_ : 0;
@@ -905,8 +908,15 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, flo
       best = i;
     }
   }
+  // Decided only once every node has been looked at since the first
+  // candidate appeared: before that the first one the cursor reaches would
+  // win alone.
+  if (best >= 0 && paper_fresh_ < count) {
+    const int fresh = paper_fresh_ + kPaperNodesPerUpdate;
+    paper_fresh_ = static_cast<std::uint8_t>(fresh < count ? fresh : count);
+  }
   e.flags = kFlagNone;
-  if (best >= 0) {
+  if (best >= 0 && paper_fresh_ >= count) {
     // The confidence changes only with the best node's mismatch.
     if (best != paper_node_ || best_mismatch != paper_confidence_for_) {
       paper_confidence_for_ = best_mismatch;
@@ -982,9 +992,8 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   // At most one fit an update: the location fit a new level asks for, or
   // else one pair of the object fit's sweep (docs/sensing.md §4, §7).
   if (heavy_allowed_ && fit_pending_) {
-    fit_location(t);
+    heavy_used_ = fit_location(t);
     fit_pending_ = false;
-    heavy_used_ = true;
   } else if (heavy_allowed_ && object_turn_) {
     heavy_used_ = step_object_fit(t, drive.moving());
   }
@@ -1034,8 +1043,9 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
   drive_.update(tables, microsteps);
   // One fit an update over the three fingers: several fitting in one tick
   // would add up their costs (docs/sensing.md §4). A fit a finger could not
-  // run waits for the next update, which runs no object-fit step (fingers
-  // cross levels tens of ticks apart, so a fit waits a tick or two); the
+  // run waits for the next update, which runs no object-fit step (one
+  // finger's successive levels are tens of ticks apart, so a fit waits a
+  // tick or two); the
   // fingers take turns at the object fit's sweep, one pair a turn.
   object_turn_ = static_cast<std::uint8_t>(object_turn_ + 1 < kFingerCount ? object_turn_ + 1 : 0);
   const bool waiting = fit_waiting_;

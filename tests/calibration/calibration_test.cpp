@@ -112,6 +112,19 @@ CoarseCase coarse_case(double modulus_error, double pulley_radius_error) {
   return c;
 }
 
+// The calibrated rescoring builds its tables for the config, so an
+// experiment run on other tables is refused, not silently compared.
+TEST(Calibration, AnExperimentOnOtherTablesIsRefused) {
+  experiment::ExperimentOptions o;
+  o.table_diameter_mm = 80.0;
+  try {
+    calibrate_experiment(model::load_preset("paper"), o, experiment::ExperimentResult{});
+    FAIL() << "expected invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("table diameter (80"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Calibration, TheFitLoopConvergesOnCoarseTables) {
   // The fit's whole loop (estimate, scale, rebuild), in the sanitizer build
   // too, where the nine-case acceptance test above is left out

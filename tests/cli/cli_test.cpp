@@ -259,7 +259,7 @@ TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
       {"experiment --table-diameter-mm 80 --calibrate", "--calibrate excludes --table-diameter-mm"},
       {"experiment --table-diameter-mm 0.5", "--table-diameter-mm"},
       {"experiment --table-diameter-mm 300 --diameters-mm 90 --nodes 13",
-       "--table-diameter-mm: table diameter 300.0 mm: the fingers press such a circle"},
+       "table diameter 300.0 mm: the fingers press such a circle"},
       {"tables --table-diameter-mm 300", "table diameter 300.0 mm"},
       {"calibrate /dev/null --object-diameter-mm 90 --object-stiffness-n-per-mm 5", "excludes"},
       {"calibrate /dev/null --object-diameter-mm -90", "--object-diameter-mm"},

@@ -173,7 +173,8 @@ TEST(FingerSensing, PaperMethodWaitsForTheTopToTurnThenReadsEq6AtItsNode) {
 // The paper method refreshes a few nodes a tick in turn (docs/sensing.md
 // §3): once the signal holds, its node and confidence are those of the
 // exhaustive search over all twelve, in double precision.
-TEST(FingerSensing, PaperMethodsNodeIsTheExhaustiveChoiceOnceTheSignalHolds) {
+// Twelve paper nodes with different responses (the synthetic tables have three).
+SensingTables twelve_node_tables() {
   SensingTables t = synthetic_tables();
   t.node_count = 12;
   for (int i = 0; i < t.node_count; ++i) {
@@ -189,6 +190,37 @@ TEST(FingerSensing, PaperMethodsNodeIsTheExhaustiveChoiceOnceTheSignalHolds) {
     n.tip_rotation_rad_per_n = -0.004f - 0.0004f * f;
   }
   t.prior_node_index = 5;
+  return t;
+}
+
+// The exhaustive paper-method search in double precision (docs/sensing.md
+// §3): the node whose FD matches its own distance best, or -1 if no node has
+// a press and a turned top; *mismatch its |FD − distance|.
+int exhaustive_paper_node(const SensingTables& t, const FingerReadout& r, double* mismatch) {
+  const double rope_mm = r.rope_counts / t.counts_per_rope_mm;
+  const double turn = r.turn_since_contact_rad;
+  const double wx = (1.0 - std::cos(turn)) * t.tip_x_mm + std::sin(turn) * t.tip_y_mm;
+  const double wy = (1.0 - std::cos(turn)) * t.tip_y_mm - std::sin(turn) * t.tip_x_mm;
+  int best = -1;
+  double best_m = 1e30;
+  for (int i = 0; i < t.node_count; ++i) {
+    const PaperNode& n = t.nodes[i];
+    const double force = rope_mm / n.rope_mm_per_n;
+    const double top = std::fabs(force * n.tip_rotation_rad_per_n - turn);
+    if (!(force > 0.0) || top < 0.3 * 3.14159265358979 / 180.0) continue;
+    const double chord = std::hypot(wx + force * n.tip_dx_mm_per_n, wy + force * n.tip_dy_mm_per_n);
+    const double m = std::fabs(chord / (2.0 * std::sin(0.5 * top)) - n.distance_to_tip_mm);
+    if (m < best_m) {
+      best_m = m;
+      best = i;
+    }
+  }
+  if (mismatch != nullptr) *mismatch = best_m;
+  return best;
+}
+
+TEST(FingerSensing, PaperMethodsNodeIsTheExhaustiveChoiceOnceTheSignalHolds) {
+  const SensingTables t = twelve_node_tables();
   for (float slope : {600.0f, 1500.0f, 4000.0f}) {
     Stream s;
     s.noise = 0.0f;
@@ -197,33 +229,40 @@ TEST(FingerSensing, PaperMethodsNodeIsTheExhaustiveChoiceOnceTheSignalHolds) {
     const StreamRun r = feed(t, s, 1360);
     const FingerReadout& end = r.readouts.back();
     ASSERT_TRUE(end.contact) << slope;
-    // The reference: every node with a press and a turned top, FD against
-    // its own distance (docs/sensing.md §3).
-    const double rope_mm = end.rope_counts / t.counts_per_rope_mm;
-    const double turn = end.turn_since_contact_rad;
-    const double wx = (1.0 - std::cos(turn)) * t.tip_x_mm + std::sin(turn) * t.tip_y_mm;
-    const double wy = (1.0 - std::cos(turn)) * t.tip_y_mm - std::sin(turn) * t.tip_x_mm;
-    int best = -1;
-    double best_m = 1e30;
-    for (int i = 0; i < t.node_count; ++i) {
-      const PaperNode& n = t.nodes[i];
-      const double force = rope_mm / n.rope_mm_per_n;
-      const double top = std::fabs(force * n.tip_rotation_rad_per_n - turn);
-      if (!(force > 0.0) || top < 0.3 * 3.14159265358979 / 180.0) continue;
-      const double chord =
-          std::hypot(wx + force * n.tip_dx_mm_per_n, wy + force * n.tip_dy_mm_per_n);
-      const double m = std::fabs(chord / (2.0 * std::sin(0.5 * top)) - n.distance_to_tip_mm);
-      if (m < best_m) {
-        best_m = m;
-        best = i;
-      }
-    }
+    double best_m = 0.0;
+    const int best = exhaustive_paper_node(t, end, &best_m);
     ASSERT_GE(best, 0) << slope;
     EXPECT_EQ(end.paper.flags & kFlagLocationPending, 0) << slope;
     EXPECT_EQ(end.paper.node_id, t.nodes[best].node_id) << slope;
     const double spacing = (t.nodes[11].s_mm - t.nodes[0].s_mm) / 11.0;
     EXPECT_NEAR(end.paper.confidence, std::exp(-best_m / spacing), 1e-4) << slope;
   }
+}
+
+// While the drive closes, the first node the refresh reaches with a turned
+// top is no decision on its own: the node stays pending until every node
+// has been looked at since (docs/sensing.md §3), then follows the search.
+TEST(FingerSensing, PaperMethodDecidesOnlyOnceEveryNodeIsLookedAt) {
+  const SensingTables t = twelve_node_tables();
+  Stream s;
+  s.noise = 0.0f;
+  s.slope = 1500.0f;
+  const StreamRun r = feed(t, s, 1300);
+  int candidate = -1, decided = -1;  // the first tick with a candidate node; decided
+  for (size_t k = 0; k < r.readouts.size(); ++k) {
+    const FingerReadout& o = r.readouts[k];
+    if (!o.contact) continue;
+    if (candidate < 0 && exhaustive_paper_node(t, o, nullptr) >= 0) candidate = static_cast<int>(k);
+    if (decided < 0 && (o.paper.flags & kFlagLocationPending) == 0) decided = static_cast<int>(k);
+  }
+  ASSERT_GE(candidate, 0);
+  ASSERT_GE(decided, 0);
+  EXPECT_GE(decided - candidate, t.node_count - 1);
+  EXPECT_LE(decided - candidate, 2 * t.node_count);
+  // Until then, the prior node.
+  for (int k = candidate; k < decided; ++k)
+    EXPECT_EQ(r.readouts[static_cast<size_t>(k)].paper.node_id, t.nodes[t.prior_node_index].node_id)
+        << k;
 }
 
 TEST(FingerSensing, WrappedCodesGiveTheSameEstimateAsUnwrapped) {
@@ -375,7 +414,11 @@ TEST(FingerSensing, WhilePendingThePositionIsTheNearestColumns) {
 // fits wait a tick or two. Each finger is still updated exactly once a tick:
 // its smoothed signal is the lone finger's at every tick.
 TEST(GripperSensing, OneFitAnUpdateAndEveryFingerUpdatedOnceATick) {
-  const SensingTables t = synthetic_tables();
+  SensingTables t = synthetic_tables();
+  for (int j = 0; j < t.column_count; ++j) {  // levers, so that the object fit runs
+    t.column_lever_mm[j] = 60.0f;
+    t.column_lever_mm_per_n[j] = 0.5f;
+  }
   Stream s;
   s.noise = 0.0f;
   s.stop_after = 1100;
@@ -412,6 +455,14 @@ TEST(GripperSensing, OneFitAnUpdateAndEveryFingerUpdatedOnceATick) {
         << i;
     EXPECT_NEAR(g.finger(i).model.position_s_mm, lone.readouts.back().model.position_s_mm, 0.01f)
         << i;
+  }
+  // The object fit's sweeps, taken in turn and around the waiting fits,
+  // still finish during the hold, on the same levels as the lone finger's.
+  const ObjectEstimate& alone = lone.readouts.back().object;
+  ASSERT_GT(alone.levels, 0);
+  for (int i = 0; i < kFingerCount; ++i) {
+    EXPECT_EQ(g.finger(i).object.levels, alone.levels) << i;
+    EXPECT_EQ(g.finger(i).object.compliance_mm_per_n, alone.compliance_mm_per_n) << i;
   }
 }
 

@@ -148,7 +148,7 @@ class FingerSensing {
   void start_contact(const SensingTables& t, float angle, std::uint32_t time_us);
   void smooth(const SensingTables& t, const Derived& d, float angle, float counts);
   void record_levels(const SensingTables& t, float angle);
-  void fit_location(const SensingTables& t);
+  bool fit_location(const SensingTables& t);                        // false: nothing to fit
   bool step_object_fit(const SensingTables& t, bool drive_moving);  // true: fitted a pair
   void estimate_model(const SensingTables& t);
   void prepare_readout(const SensingTables& t, int below);
@@ -212,9 +212,10 @@ class FingerSensing {
   std::uint8_t paper_node_ = 0;  // index into tables.nodes
   // Each node's |FD − its distance to the tip| (mm) at its last refresh, the
   // paper method's node choice; infinite: no candidate (no press, or the
-  // top has not turned yet). Refreshed a few nodes a tick, in turn.
+  // top has not turned yet). Refreshed one node a tick, in turn.
   float paper_mismatch_[kMaxContactNodes] = {};
   std::uint8_t paper_cursor_ = 0;  // the next node to refresh
+  std::uint8_t paper_fresh_ = 0;   // nodes refreshed since a candidate first appeared
   float paper_confidence_ = 0.0f;
   float paper_confidence_for_ = -1.0f;  // the mismatch paper_confidence_ is for
   std::uint8_t outliers_ = 0;           // readings in a row rejected by the glitch gate
