@@ -464,16 +464,27 @@ std::vector<sensing::ObjectEstimate> object_estimates(const sensing::SensingTabl
 
 }  // namespace
 
+namespace {
+
+// The reference-free fits' inputs: a known property of the object and at
+// least one grasp.
+void check_reference_free_inputs(const std::vector<RecordedGrasp>& grasps, double value,
+                                 const char* property, const char* unit) {
+  if (!(value > 0.0) || !std::isfinite(value)) {
+    throw std::invalid_argument(std::string("calibration: object ") + property + " " +
+                                std::to_string(value) + " " + unit +
+                                ": expected a positive, finite " + property);
+  }
+  if (grasps.empty()) throw std::invalid_argument("calibration: no grasps given");
+}
+
+}  // namespace
+
 ModulusFit fit_modulus_known_stiffness(const model::GripperConfig& config,
                                        const std::vector<RecordedGrasp>& grasps,
                                        double object_stiffness_n_per_mm, int threads,
                                        sensing::TableOptions table_options) {
-  if (!(object_stiffness_n_per_mm > 0.0) || !std::isfinite(object_stiffness_n_per_mm)) {
-    throw std::invalid_argument("calibration: object stiffness " +
-                                std::to_string(object_stiffness_n_per_mm) +
-                                " N/mm: expected a positive, finite stiffness");
-  }
-  if (grasps.empty()) throw std::invalid_argument("calibration: no grasps given");
+  check_reference_free_inputs(grasps, object_stiffness_n_per_mm, "stiffness", "N/mm");
   table_options.threads = threads;
   const double k = object_stiffness_n_per_mm;
   const double e0 = config.material.youngs_modulus_mpa;
@@ -541,12 +552,7 @@ ModulusFit fit_pulley_known_diameter(const model::GripperConfig& config,
                                      const std::vector<RecordedGrasp>& grasps,
                                      double object_diameter_mm, int threads,
                                      sensing::TableOptions table_options) {
-  if (!(object_diameter_mm > 0.0) || !std::isfinite(object_diameter_mm)) {
-    throw std::invalid_argument("calibration: object diameter " +
-                                std::to_string(object_diameter_mm) +
-                                " mm: expected a positive, finite diameter");
-  }
-  if (grasps.empty()) throw std::invalid_argument("calibration: no grasps given");
+  check_reference_free_inputs(grasps, object_diameter_mm, "diameter", "mm");
   table_options.threads = threads;
   table_options.table_diameter_mm = object_diameter_mm;
   sensing::SensingTables tables;
