@@ -31,7 +31,7 @@ StepStatus StepTimer::init(const StepConfig& config) {
   // Channel 1 output, PWM mode 2, no preload (written only while stopped).
   tim_.CCMR1 = tim::kOcModePwm2 << tim::kCcmrOc1mShift;
   tim_.CCER = tim::kCcerCc1e;  // active high, CH1N off
-  // A slow placeholder period until the first burst; CNT = 0 < CCR1: low.
+  // Idle: a slow period until the first burst sets its own; CNT = 0 < CCR1: low.
   const StepTiming idle = step_timing_for_burst(window_counts_, 1, pulse_counts_);
   tim_.PSC = idle.psc;
   tim_.ARR = idle.arr;
