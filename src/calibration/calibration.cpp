@@ -798,12 +798,16 @@ CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
   const sensing::SensingTables tables = sensing::build_sensing_tables(calibrated, options);
   for (const experiment::CaseResult& c : uncalibrated.cases) {
     const experiment::GraspEstimates est = experiment::estimate_grasp(tables, c.run);
-    experiment::ScoreSums paper, model;
-    experiment::score_grasp(tables, c.run, est, &paper, &model);
+    experiment::ScoreSums paper, model, paper_average, model_average;
+    experiment::score_grasp(tables, c.run, est, &paper, &model, &paper_average, &model_average);
     out.paper.push_back(paper);
     out.model.push_back(model);
     out.paper_overall.add(paper);
     out.model_overall.add(model);
+    out.paper_average.push_back(paper_average);
+    out.model_average.push_back(model_average);
+    out.paper_average_overall.add(paper_average);
+    out.model_average_overall.add(model_average);
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;

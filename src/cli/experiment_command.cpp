@@ -34,11 +34,23 @@ json score_json(const MethodScore& s) {
           {"samples", s.samples}};
 }
 
-void print_row(const char* label, const char* method, const MethodScore& s) {
-  std::printf("%-14s %-6s %7.2f %7.2f %7.2f %7.2f %8.3f %8.3f %7.1f %8.2f\n", label, method,
+// The force figures of a score by the paper's measure (node hit and location
+// do not apply to a three-finger mean).
+json average_json(const MethodScore& s) {
+  return {{"mean_rel_error", s.mean_rel_error},
+          {"stage_rel_error", {s.stage_rel_error[0], s.stage_rel_error[1], s.stage_rel_error[2]}},
+          {"rms_error_n", s.rms_error_n},
+          {"max_error_n", s.max_error_n},
+          {"samples", s.samples}};
+}
+
+// `average`: the same method's mean error by the paper's measure.
+void print_row(const char* label, const char* method, const MethodScore& s,
+               const MethodScore& average) {
+  std::printf("%-14s %-7s %7.2f %7.2f %7.2f %7.2f %8.3f %8.3f %7.1f %8.2f %7.2f\n", label, method,
               100.0 * s.mean_rel_error, 100.0 * s.stage_rel_error[0], 100.0 * s.stage_rel_error[1],
               100.0 * s.stage_rel_error[2], s.rms_error_n, s.max_error_n, 100.0 * s.node_hit_rate,
-              s.location_rms_mm);
+              s.location_rms_mm, 100.0 * average.mean_rel_error);
 }
 
 void write_case_csv(const std::filesystem::path& path, const CaseResult& c) {
@@ -175,14 +187,20 @@ int run_experiment(const ExperimentOptions& o) {
     json cases = json::array();
     for (size_t k = 0; k < r.cases.size(); ++k) {
       const CaseResult& c = r.cases[k];
-      std::vector<std::pair<const char*, const experiment::ScoreSums*>> methods{
-          {"paper", &c.paper}, {"model", &c.model}};
+      struct Method {
+        const char* name;
+        const experiment::ScoreSums* per_finger;
+        const experiment::ScoreSums* average;
+      };
+      std::vector<Method> methods{{"paper", &c.paper, &c.paper_average},
+                                  {"model", &c.model, &c.model_average}};
       if (cal) {
-        methods.push_back({"paper_calibrated", &cal->paper[k]});
-        methods.push_back({"model_calibrated", &cal->model[k]});
+        methods.push_back({"paper_calibrated", &cal->paper[k], &cal->paper_average[k]});
+        methods.push_back({"model_calibrated", &cal->model[k], &cal->model_average[k]});
       }
-      for (const auto& [method, sums] : methods) {
+      for (const auto& [method, sums, average] : methods) {
         json row = score_json(sums->score());
+        row["finger_average"] = average_json(average->score());
         row["diameter_mm"] = c.diameter_mm;
         row["node"] = c.node;
         row["method"] = method;
@@ -199,12 +217,21 @@ int run_experiment(const ExperimentOptions& o) {
                                   : sensing::TableOptions{}.table_diameter_mm},
         {"final_force_n", o.final_force_n > 0.0 ? o.final_force_n : config.grasp.final_force_n},
         {"cases", cases},
-        {"overall", {{"paper", score_json(paper)}, {"model", score_json(model)}}},
+        {"overall",
+         {{"paper", score_json(paper)},
+          {"model", score_json(model)},
+          {"finger_average",
+           {{"paper", average_json(r.paper_average.score())},
+            {"model", average_json(r.model_average.score())}}}}},
         {"tables_seconds", r.tables_seconds},
         {"grasps_seconds", r.grasps_seconds}};
     if (cal) {
       doc["overall"]["paper_calibrated"] = score_json(cal->paper_overall.score());
       doc["overall"]["model_calibrated"] = score_json(cal->model_overall.score());
+      doc["overall"]["finger_average"]["paper_calibrated"] =
+          average_json(cal->paper_average_overall.score());
+      doc["overall"]["finger_average"]["model_calibrated"] =
+          average_json(cal->model_average_overall.score());
       doc["calibration"] = {{"modulus_factor", cal->fit.factor},
                             {"modulus_factor_stderr", cal->fit.factor_stderr},
                             {"modulus_mpa", cal->fit.modulus_mpa},
@@ -229,26 +256,27 @@ int run_experiment(const ExperimentOptions& o) {
       static_cast<double>(r.tables.table_diameter_mm));
   std::printf(
       "force errors over samples above 5 %% of each finger's peak, against the twin's "
-      "true force\n\n");
-  std::printf("%-14s %-6s %7s %7s %7s %7s %8s %8s %7s %8s\n", "case", "method", "mean%", "init%",
-              "mid%", "end%", "rms_N", "max_N", "node%", "loc_mm");
+      "true force;\navg%%: the paper's measure (its Figs. 7c-9c), the three fingers' mean "
+      "estimate against their mean true force\n\n");
+  std::printf("%-14s %-7s %7s %7s %7s %7s %8s %8s %7s %8s %7s\n", "case", "method", "mean%",
+              "init%", "mid%", "end%", "rms_N", "max_N", "node%", "loc_mm", "avg%");
   for (const CaseResult& c : r.cases) {
     char label[32];
     std::snprintf(label, sizeof label, "D%.0f node %d", c.diameter_mm, c.node);
-    print_row(label, "paper", c.paper.score());
-    print_row(label, "model", c.model.score());
+    print_row(label, "paper", c.paper.score(), c.paper_average.score());
+    print_row(label, "model", c.model.score(), c.model_average.score());
     if (cal) {
       const size_t k = static_cast<size_t>(&c - r.cases.data());
-      print_row(label, "paper+c", cal->paper[k].score());
-      print_row(label, "model+c", cal->model[k].score());
+      print_row(label, "paper+c", cal->paper[k].score(), cal->paper_average[k].score());
+      print_row(label, "model+c", cal->model[k].score(), cal->model_average[k].score());
     }
   }
   std::printf("\n");
-  print_row("overall", "paper", paper);
-  print_row("overall", "model", model);
+  print_row("overall", "paper", paper, r.paper_average.score());
+  print_row("overall", "model", model, r.model_average.score());
   if (cal) {
-    print_row("overall", "paper+c", cal->paper_overall.score());
-    print_row("overall", "model+c", cal->model_overall.score());
+    print_row("overall", "paper+c", cal->paper_overall.score(), cal->paper_average_overall.score());
+    print_row("overall", "model+c", cal->model_overall.score(), cal->model_average_overall.score());
     std::printf(
         "\n+c: calibrated on %zu other grasps (D 85/95 mm, nodes 12/13/14): modulus %.3f MPa = "
         "%.4f +- %.4f x the config's %.3f MPa (%.1f s)\n",

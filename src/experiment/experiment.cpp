@@ -97,7 +97,30 @@ GraspEstimates estimate_grasp(const sensing::SensingTables& tables, const twin::
 }
 
 void score_grasp(const sensing::SensingTables& tables, const twin::GraspRun& run,
-                 const GraspEstimates& estimates, ScoreSums* paper, ScoreSums* model) {
+                 const GraspEstimates& estimates, ScoreSums* paper, ScoreSums* model,
+                 ScoreSums* paper_average, ScoreSums* model_average) {
+  if (paper_average != nullptr || model_average != nullptr) {
+    // The paper's measure: a finger out of contact estimates 0 N, as the
+    // per-finger score has it.
+    double peak = 0.0;
+    for (const twin::TwinSample& s : run.samples) {
+      double mean = 0.0;
+      for (const twin::FingerSample& f : s.fingers) mean += f.true_force_n / twin::kFingerCount;
+      peak = std::max(peak, mean);
+    }
+    for (size_t k = 0; k < run.samples.size(); ++k) {
+      double truth = 0.0, paper_n = 0.0, model_n = 0.0;
+      for (size_t f = 0; f < twin::kFingerCount; ++f) {
+        const EstimateSample& e = estimates[k][f];
+        truth += run.samples[k].fingers[f].true_force_n / twin::kFingerCount;
+        paper_n += (e.contact ? e.paper.force_n : 0.0) / twin::kFingerCount;
+        model_n += (e.contact ? e.model.force_n : 0.0) / twin::kFingerCount;
+      }
+      if (!(truth > 0.05 * peak)) continue;
+      if (paper_average != nullptr) add_sample(paper_average, truth, peak, paper_n, false, 0.0);
+      if (model_average != nullptr) add_sample(model_average, truth, peak, model_n, false, 0.0);
+    }
+  }
   for (int i = 0; i < twin::kFingerCount; ++i) {
     const auto f = static_cast<size_t>(i);
     double peak = 0.0;
@@ -168,7 +191,8 @@ ExperimentResult run_experiment(const model::GripperConfig& config, const Experi
         c.run = twin::simulate_grasp(estimator_config, grasp);
         c.contact_s_mm = c.run.contact_s_mm;
         c.estimates = estimate_grasp(result.tables, c.run);
-        score_grasp(result.tables, c.run, c.estimates, &c.paper, &c.model);
+        score_grasp(result.tables, c.run, c.estimates, &c.paper, &c.model, &c.paper_average,
+                    &c.model_average);
       } catch (const std::exception& e) {
         std::lock_guard<std::mutex> g(lock);
         if (failure.empty()) {
@@ -194,6 +218,8 @@ ExperimentResult run_experiment(const model::GripperConfig& config, const Experi
   for (const CaseResult& c : result.cases) {
     result.paper.add(c.paper);
     result.model.add(c.model);
+    result.paper_average.add(c.paper_average);
+    result.model_average.add(c.model_average);
   }
   return result;
 }

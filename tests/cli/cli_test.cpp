@@ -160,9 +160,16 @@ TEST(Cli, ExperimentWithTablesForTheObjectsDiameter) {
   EXPECT_DOUBLE_EQ(j["table_diameter_mm"].get<double>(), 80.0);
   ASSERT_EQ(j["cases"].size(), 2u);
   EXPECT_LT(j["overall"]["model"]["mean_rel_error"].get<double>(), 0.06);
+  // The paper's measure beside ours, overall and per case.
+  const auto& average = j["overall"]["finger_average"]["model"];
+  EXPECT_GT(average["samples"].get<long>(), 100);
+  EXPECT_LT(average["mean_rel_error"].get<double>(), 0.06);
+  EXPECT_FALSE(average.contains("node_hit_rate"));
+  EXPECT_TRUE(j["cases"][1]["finger_average"].contains("stage_rel_error"));
   const CliRun text = run("experiment --diameters-mm 80 --nodes 11 --table-diameter-mm 80");
   ASSERT_EQ(text.status, 0) << text.err;
   EXPECT_NE(text.out.find("tables for a 80.0 mm circle"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("avg%"), std::string::npos) << text.out;
 }
 
 TEST(Cli, CalibrateFitsTheModulusFromSimulatedLogsAndWritesACheckedConfig) {

@@ -131,6 +131,41 @@ TEST(Experiment, ScoresPoolCasesByTheirSamples) {
   EXPECT_DOUBLE_EQ(s.max_error_n, 0.3);
 }
 
+// Synthetic: finger 1 reads 10 % high, finger 2 10 % low, finger 3 right,
+// and finger 3 is out of contact at the first scored tick.
+TEST(Experiment, ThePapersMeasureScoresTheThreeFingersMean) {
+  twin::GraspRun run;
+  GraspEstimates estimates;
+  const double forces[] = {0.2, 1.0, 2.0, 4.0};  // 0.2 N: under 5 % of the mean's peak
+  for (size_t k = 0; k < 4; ++k) {
+    twin::TwinSample s;
+    std::array<EstimateSample, twin::kFingerCount> row;
+    for (size_t i = 0; i < 3; ++i) {
+      s.fingers[i].true_force_n = forces[k] * (k == 0 ? 2.0 : 1.0);
+      row[i].contact = !(i == 2 && k == 1);
+      const double scale = i == 0 ? 1.1 : (i == 1 ? 0.9 : 1.0);
+      row[i].model.force_n = static_cast<float>(forces[k] * scale);
+      row[i].paper.force_n = static_cast<float>(forces[k]);
+    }
+    run.samples.push_back(s);
+    estimates.push_back(row);
+  }
+  ScoreSums paper, model, paper_average, model_average;
+  score_grasp(tables(), run, estimates, &paper, &model, &paper_average, &model_average);
+  const MethodScore m = model_average.score();
+  // Ticks 1–3 pass 5 % of the mean's 4 N peak; tick 0's mean is 0.4 N (10 %)
+  // but its estimates are half the truth.
+  ASSERT_EQ(m.samples, 4);
+  // Tick 0: mean estimate 0.2 against 0.4; tick 1: finger 3 reads 0, so
+  // (1.1 + 0.9 + 0) / 3 against 1; ticks 2–3: the ±10 % cancel.
+  EXPECT_NEAR(m.mean_rel_error, (0.5 + 1.0 / 3.0 + 0.0 + 0.0) / 4.0, 1e-6);
+  EXPECT_NEAR(m.max_error_n, 1.0 / 3.0, 1e-6);
+  EXPECT_EQ(m.node_hit_rate, 0.0);
+  EXPECT_NEAR(paper_average.score().mean_rel_error, (0.5 + 1.0 / 3.0) / 4.0, 1e-6);
+  // Per finger the same ticks err by 10 % on two fingers out of three.
+  EXPECT_GT(model.score().mean_rel_error, 0.06);
+}
+
 TEST(Experiment, OptionsOutOfRangeAreNamed) {
   ExperimentOptions o;
   o.nodes.clear();

@@ -136,6 +136,9 @@ struct CalibratedExperiment {
   std::vector<int> calibration_nodes{12, 13, 14};
   std::vector<experiment::ScoreSums> paper, model;  // per case, as result.cases
   experiment::ScoreSums paper_overall, model_overall;
+  // The paper's measure (experiment.hpp), likewise.
+  std::vector<experiment::ScoreSums> paper_average, model_average;
+  experiment::ScoreSums paper_average_overall, model_average_overall;
   double seconds = 0.0;
 };
 CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,

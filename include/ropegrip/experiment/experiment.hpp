@@ -58,6 +58,13 @@ struct MethodScore {
   long samples = 0;
 };
 
+// Two ways to score a grasp's force. Per finger (the and
+// DESIGN.md §7's): each finger's estimate against its own true force, the
+// stricter. The paper's (its Figs. 7c–9c and its 2.3 %): the three
+// fingers' mean estimate against their mean true force, where errors of
+// opposite sign between fingers cancel; node hit and location do not apply
+// there and stay 0.
+
 // Sums from which MethodScore is formed, so cases pool into the overall.
 struct ScoreSums {
   double rel = 0.0, sq = 0.0, max_abs = 0.0, loc_sq = 0.0;
@@ -72,7 +79,8 @@ struct CaseResult {
   double diameter_mm = 0.0;
   int node = 0;
   double contact_s_mm = 0.0;
-  ScoreSums paper, model;
+  ScoreSums paper, model;                  // per finger
+  ScoreSums paper_average, model_average;  // the paper's measure
   twin::GraspRun run;
   GraspEstimates estimates;
 };
@@ -80,14 +88,17 @@ struct CaseResult {
 struct ExperimentResult {
   std::vector<CaseResult> cases;
   ScoreSums paper, model;
+  ScoreSums paper_average, model_average;
   sensing::SensingTables tables;
   double tables_seconds = 0.0;
   double grasps_seconds = 0.0;
 };
 
-// Scores one grasp (all three fingers) for both methods.
+// Scores one grasp (all three fingers) for both methods, per finger and,
+// where the *_average sums are given, by the paper's measure.
 void score_grasp(const sensing::SensingTables& tables, const twin::GraspRun& run,
-                 const GraspEstimates& estimates, ScoreSums* paper, ScoreSums* model);
+                 const GraspEstimates& estimates, ScoreSums* paper, ScoreSums* model,
+                 ScoreSums* paper_average = nullptr, ScoreSums* model_average = nullptr);
 
 // `progress(done, total)` is called after each case (from worker threads,
 // serialised). Throws std::invalid_argument for options out of range.
