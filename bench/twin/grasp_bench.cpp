@@ -15,11 +15,14 @@ namespace {
 
 using namespace ropegrip;
 
-void BM_OneGrasp(benchmark::State& state) {
+// One 90 mm grasp with first contact at node state.range(0), repeated;
+// friction_coefficient < 0: the preset's.
+void time_one_grasp(benchmark::State& state, double friction_coefficient) {
   const model::GripperConfig config = model::load_preset("paper");
   twin::GraspCase grasp;
   grasp.diameter_mm = 90.0;
   grasp.contact_node = static_cast<int>(state.range(0));
+  grasp.friction_coefficient = friction_coefficient;
   long ticks = 0, iterations = 0;
   for (auto _ : state) {
     const twin::GraspRun run = twin::simulate_grasp(config, grasp);
@@ -30,24 +33,15 @@ void BM_OneGrasp(benchmark::State& state) {
   state.counters["ticks"] = static_cast<double>(ticks);
   state.counters["newton_iterations"] = static_cast<double>(iterations);
 }
+
+void BM_OneGrasp(benchmark::State& state) {
+  time_one_grasp(state, -1.0);
+}
 BENCHMARK(BM_OneGrasp)->Arg(11)->Arg(13)->Arg(14)->Unit(benchmark::kMillisecond);
 
 // The same grasp with Coulomb friction μ = 0.5 (TPU on a printed shell).
 void BM_OneGraspFriction(benchmark::State& state) {
-  const model::GripperConfig config = model::load_preset("paper");
-  twin::GraspCase grasp;
-  grasp.diameter_mm = 90.0;
-  grasp.contact_node = static_cast<int>(state.range(0));
-  grasp.friction_coefficient = 0.5;
-  long ticks = 0, iterations = 0;
-  for (auto _ : state) {
-    const twin::GraspRun run = twin::simulate_grasp(config, grasp);
-    ticks = static_cast<long>(run.samples.size());
-    iterations = run.newton_iterations;
-    benchmark::DoNotOptimize(run.samples.data());
-  }
-  state.counters["ticks"] = static_cast<double>(ticks);
-  state.counters["newton_iterations"] = static_cast<double>(iterations);
+  time_one_grasp(state, 0.5);
 }
 BENCHMARK(BM_OneGraspFriction)->Arg(13)->Unit(benchmark::kMillisecond);
 
