@@ -11,44 +11,15 @@
 #include <cstdint>
 
 #include "ropegrip/firmware/core/hal.hpp"
+#include "ropegrip/firmware/ports/stm32f103/registers.hpp"
+#include "ropegrip/firmware/ports/stm32f103/usart.hpp"
 
 namespace ropegrip::firmware::qemu {
 
-struct UsartRegisters {
-  volatile std::uint32_t sr;    // 0x00 status
-  volatile std::uint32_t dr;    // 0x04 data
-  volatile std::uint32_t brr;   // 0x08 baud rate
-  volatile std::uint32_t cr1;   // 0x0C
-  volatile std::uint32_t cr2;   // 0x10
-  volatile std::uint32_t cr3;   // 0x14
-  volatile std::uint32_t gtpr;  // 0x18
-};
-
-namespace usart {
-inline constexpr std::uint32_t kSrPe = 1u << 0;
-inline constexpr std::uint32_t kSrFe = 1u << 1;
-inline constexpr std::uint32_t kSrNe = 1u << 2;
-inline constexpr std::uint32_t kSrOre = 1u << 3;
-inline constexpr std::uint32_t kSrRxne = 1u << 5;
-inline constexpr std::uint32_t kSrTc = 1u << 6;
-inline constexpr std::uint32_t kSrTxe = 1u << 7;
-inline constexpr std::uint32_t kCr1Re = 1u << 2;
-inline constexpr std::uint32_t kCr1Te = 1u << 3;
-inline constexpr std::uint32_t kCr1RxneIe = 1u << 5;
-inline constexpr std::uint32_t kCr1TxeIe = 1u << 7;
-inline constexpr std::uint32_t kCr1Ue = 1u << 13;
-// TXE polls per byte before the rest of a frame is dropped (a wedged
-// transmitter must not hang the control loop; QEMU never takes one).
-inline constexpr std::uint32_t kTxeSpinLimit = 100'000;
-}  // namespace usart
-
-// BRR for 16× oversampling: round(f_PCLK / baud) (mantissa << 4 | fraction);
-// 0 if the rate is not reachable (below 16 or above 0xFFFF).
-constexpr std::uint32_t usart_brr(std::uint32_t pclk_hz, std::uint32_t baud) {
-  if (baud == 0) return 0;
-  const std::uint64_t brr = (static_cast<std::uint64_t>(pclk_hz) + baud / 2) / baud;
-  return brr < 16 || brr > 0xFFFF ? 0 : static_cast<std::uint32_t>(brr);
-}
+// The STM32F1 family's USART: the same register block, bits and divisor as
+// the STM32F103 port's (RM0008 §27; the STM32F100 of RM0041 has the same).
+using UsartRegs = stm32f103::UsartRegs;
+namespace usart = stm32f103::usart;
 
 struct UsartCounters {
   std::uint32_t rx_overflows = 0;  // a byte arrived with the ring full: lost
@@ -60,12 +31,15 @@ struct UsartCounters {
 class QemuUsart final : public core::SerialPort {
  public:
   static constexpr std::size_t kRxBytes = 256;  // a power of two; holds kRxBytes − 1
+  // TXE polls per byte before the rest of a frame is dropped (a wedged
+  // transmitter must not hang the control loop; QEMU never takes one).
+  static constexpr std::uint32_t kTxeSpinLimit = 100'000;
 
-  explicit QemuUsart(UsartRegisters& regs) : regs_(regs) {}
+  explicit QemuUsart(UsartRegs& regs) : regs_(regs) {}
 
   // 8N1 at `baud`, receiver, transmitter and the RXNE interrupt on (the
-  // NVIC line is the caller's). False, and the UART left off, if the
-  // divisor is out of range.
+  // NVIC line is the caller's). False, and the UART left off, if
+  // stm32f103::compute_baud finds no divisor within its 2 %.
   bool enable(std::uint32_t pclk_hz, std::uint32_t baud);
 
   bool read_byte(std::uint8_t* out) override;
@@ -79,7 +53,7 @@ class QemuUsart final : public core::SerialPort {
   const UsartCounters& counters() const { return counters_; }
 
  private:
-  UsartRegisters& regs_;
+  UsartRegs& regs_;
   std::uint8_t rx_[kRxBytes] = {};
   std::atomic<std::uint16_t> head_{0};  // written by the interrupt
   std::atomic<std::uint16_t> tail_{0};  // written by the main loop

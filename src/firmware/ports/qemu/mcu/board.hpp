@@ -16,8 +16,8 @@ inline constexpr std::uint32_t kPclk2Hz = kCoreClockHz;    // APB2 (USART1), no 
 inline constexpr std::uint32_t kBaud = 115'200;            // a board's; QEMU ignores it
 inline constexpr int kUsart1Irq = 37;                      // RM0041 table 53
 
-inline UsartRegisters& usart1() {
-  return *reinterpret_cast<UsartRegisters*>(0x40013800u);
+inline UsartRegs& usart1() {
+  return *reinterpret_cast<UsartRegs*>(0x40013800u);
 }
 
 // RCC_APB2ENR (0x40021018): IOPAEN (bit 2), USART1EN (bit 14).
