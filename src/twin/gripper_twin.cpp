@@ -134,14 +134,18 @@ GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& gr
       place_object(g, config.finger, finger_linkage(config.linkage, config.linkage.pivot_radius_mm),
                    grasp.diameter_mm, contact_s_mm_);
   NoiseSource draw(grasp.seed);
+  NoiseSource gripper_draw(grasp.gripper_seed.value_or(0));
+  // Without a gripper seed the departures interleave with the noise seeds in
+  // one stream, as they always have (the same seed gives the same grasp).
+  NoiseSource& hidden = grasp.gripper_seed ? gripper_draw : draw;
   const model::TwinParams& tw = config.twin;
   for (int i = 0; i < kFingerCount; ++i) {
     FingerTruth t;
     t.modulus_mpa = config.material.youngs_modulus_mpa * (1.0 + grasp.modulus_error) *
-                    (1.0 + tw.modulus_spread * draw.gaussian());
-    t.pivot_radius_mm = config.linkage.pivot_radius_mm + tw.pivot_spread_mm * draw.gaussian();
+                    (1.0 + tw.modulus_spread * hidden.gaussian());
+    t.pivot_radius_mm = config.linkage.pivot_radius_mm + tw.pivot_spread_mm * hidden.gaussian();
     t.sensor_offset_counts =
-        tw.sensor_offset_counts + tw.sensor_offset_spread_counts * draw.gaussian();
+        tw.sensor_offset_counts + tw.sensor_offset_spread_counts * hidden.gaussian();
     // Not drawn: the seed's other draws stay as they were.
     t.pulley_radius_mm = config.rope.pulley_radius_mm * (1.0 + grasp.pulley_radius_error);
     const std::uint64_t sensor_seed = draw.next_u64();

@@ -151,6 +151,38 @@ TEST(GripperTwin, IsDeterministicForASeed) {
   EXPECT_NE(other.truths[0].modulus_mpa, a.truths[0].modulus_mpa);
 }
 
+// A gripper seed fixes the fingers' hidden departures across cases; the
+// noise still follows the case's seed. Without one, nothing moved: the
+// departures are drawn from the case's seed as before.
+TEST(GripperTwin, AGripperSeedKeepsTheSameFingersAcrossCases) {
+  const model::GripperConfig c = paper();
+  GraspCase g;
+  g.diameter_mm = 90.0;
+  g.contact_node = 13;
+  g.seed = 3;
+  const GripperTwin own(c, g);
+  g.gripper_seed = 77;
+  const GripperTwin first(c, g);
+  g.seed = 4;
+  g.diameter_mm = 100.0;
+  const GripperTwin second(c, g);
+  g.gripper_seed = 78;
+  const GripperTwin other_gripper(c, g);
+  for (int i = 0; i < kFingerCount; ++i) {
+    EXPECT_EQ(first.truth(i).modulus_mpa, second.truth(i).modulus_mpa) << i;
+    EXPECT_EQ(first.truth(i).pivot_radius_mm, second.truth(i).pivot_radius_mm) << i;
+    EXPECT_EQ(first.truth(i).sensor_offset_counts, second.truth(i).sensor_offset_counts) << i;
+    EXPECT_NE(first.truth(i).modulus_mpa, other_gripper.truth(i).modulus_mpa) << i;
+    EXPECT_NE(first.truth(i).modulus_mpa, own.truth(i).modulus_mpa) << i;
+  }
+  // Without a gripper seed the departures follow the case's seed.
+  GraspCase plain;
+  plain.diameter_mm = 90.0;
+  plain.contact_node = 13;
+  plain.seed = 3;
+  EXPECT_EQ(GripperTwin(c, plain).truth(1).modulus_mpa, own.truth(1).modulus_mpa);
+}
+
 TEST(GripperTwin, ACompliantObjectGivesWayFOverKInSeriesWithTheFinger) {
   const model::GripperConfig c = paper();
   GraspCase g;

@@ -10,6 +10,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,11 @@ struct GraspCase {
   // (the sensing-table generator sweeps s continuously).
   double contact_s_mm = -1.0;
   std::uint64_t seed = 1;
+  // Set: the fingers' hidden departures (modulus, pivot radius, sensor
+  // offset) are drawn from this seed, so every case that names it grasps
+  // with the same gripper; the sensor and reference noise still come from
+  // `seed`. Unset: all from `seed` (each case its own gripper).
+  std::optional<std::uint64_t> gripper_seed;
   double modulus_error = 0.0;  // twin E = config E · (1 + modulus_error)
   // The rope's effective radius on the pulley (the rope's own thickness, how
   // it seats in the groove) against the config's: twin radius = config
