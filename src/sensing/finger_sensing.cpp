@@ -829,7 +829,7 @@ void FingerSensing::estimate_model(const SensingTables& t) {
     }
     force = total > 0.0f ? force / total : 0.0f;
   }
-  e.force_n = force;
+  e.force_n = force * (1.0f + t.finger_force_correction[finger_index_]);
   e.position_s_mm = position;
   e.first_contact_s_mm = first_contact_s_mm_;
   model_node_ = static_cast<std::uint8_t>(nearest_node(t, e.position_s_mm, model_node_));
@@ -930,7 +930,9 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, flo
   }
   const PaperNode& n = t.nodes[paper_node_];
   const float force = rope_mm * d.n_per_rope_mm[paper_node_];
-  e.force_n = force > 0.0f ? force * d.k_tip_n_per_n[paper_node_] : 0.0f;
+  e.force_n = force > 0.0f ? force * d.k_tip_n_per_n[paper_node_] *
+                                 (1.0f + t.finger_force_correction[finger_index_])
+                           : 0.0f;
   e.position_s_mm = n.s_mm;
   e.first_contact_s_mm = n.s_mm;
   e.node_id = n.node_id;
@@ -1055,6 +1057,7 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
     FingerSensing& f = fingers_[i];
     f.object_turn_ = i == object_turn_ && !waiting;
     f.heavy_allowed_ = free;
+    f.finger_index_ = static_cast<std::uint8_t>(i);
     f.update(tables, derived_, drive_, adc_codes[i], time_us);
     free = free && !f.heavy_used_;
     fit_waiting_ = fit_waiting_ || f.fit_pending_;

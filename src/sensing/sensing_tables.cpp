@@ -55,6 +55,7 @@ void visit_fields(Tables& t, Visitor& v) {
     for (auto& x : row) v(x);
   for (auto& row : t.position)
     for (auto& x : row) v(x);
+  for (auto& c : t.finger_force_correction) v(c);
 }
 
 using little_endian::BufferSink;
@@ -156,6 +157,12 @@ TablesCheck check_tables(const SensingTables& t) {
       return bad("nodes.tip_rotation_rad_per_n", i);
   }
   if (!finite_in(t.table_diameter_mm, 1.0f, 1e4f)) return bad("table_diameter_mm");
+  // A finger half or twice as stiff as the config's is a wrong config, not
+  // a spread (printed TPU fingers of one batch differ by a few per cent).
+  for (int i = 0; i < kFingerCount; ++i) {
+    if (!finite_in(t.finger_force_correction[i], -0.5f, 1.0f))
+      return bad("finger_force_correction", i);
+  }
   if (!finite_in(t.flank_length_mm, 1.0f, 1e4f)) return bad("flank_length_mm");
   if (t.column_count < 2 || t.column_count > kMaxColumns) return bad("column_count");
   if (t.level_count < 2 || t.level_count > kMaxLevels) return bad("level_count");

@@ -466,5 +466,46 @@ TEST(GripperSensing, OneFitAnUpdateAndEveryFingerUpdatedOnceATick) {
   }
 }
 
+// A per-finger calibration's scales (1 + tables.finger_force_correction)
+// multiply each finger's force, both methods, and change nothing else.
+TEST(GripperSensing, EachFingersForceScaleMultipliesItsForcesOnly) {
+  const SensingTables plain = synthetic_tables();
+  SensingTables scaled = plain;
+  const float correction[kFingerCount] = {0.0f, 0.25f, -0.2f};
+  float scale[kFingerCount];
+  for (int i = 0; i < kFingerCount; ++i) {
+    scaled.finger_force_correction[i] = correction[i];
+    scale[i] = 1.0f + correction[i];
+  }
+  Stream s;
+  s.stop_after = 1100;
+  GripperSensing a, b;
+  std::int32_t microsteps = 0;
+  DriveTracker drive;
+  int in_contact = 0;
+  for (int k = 0; k < 1400; ++k) {
+    if (k >= s.still && k < s.stop_after) microsteps += s.steps_per_tick;
+    drive.update(plain, microsteps);
+    const float turn = drive.finger_angle_rad() - s.contact_rad;
+    const float counts = turn > 0.0f ? s.slope * turn : 0.0f;
+    const auto code = static_cast<std::uint16_t>(std::round(s.offset + counts));
+    const std::uint16_t codes[kFingerCount] = {code, code, code};
+    a.update(plain, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+    b.update(scaled, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+    for (int i = 0; i < kFingerCount; ++i) {
+      const FingerReadout& x = a.finger(i);
+      const FingerReadout& y = b.finger(i);
+      ASSERT_EQ(y.contact, x.contact) << "tick " << k;
+      ASSERT_EQ(y.model.force_n, x.model.force_n * scale[i]) << "tick " << k << " finger " << i;
+      ASSERT_EQ(y.paper.force_n, x.paper.force_n * scale[i]) << "tick " << k << " finger " << i;
+      ASSERT_EQ(y.model.position_s_mm, x.model.position_s_mm) << "tick " << k;
+      ASSERT_EQ(y.model.confidence, x.model.confidence) << "tick " << k;
+      ASSERT_EQ(y.paper.node_id, x.paper.node_id) << "tick " << k;
+    }
+    in_contact += a.finger(1).contact && a.finger(1).model.force_n > 0.0f ? 1 : 0;
+  }
+  EXPECT_GT(in_contact, 500);
+}
+
 }  // namespace
 }  // namespace ropegrip::sensing

@@ -69,6 +69,14 @@ TEST(SensingTables, BlobRoundTripsBitExactly) {
   ASSERT_EQ(c.status, TablesStatus::kOk) << c.field;
   EXPECT_EQ(tables_blob(parsed), blob);
   EXPECT_EQ(std::memcmp(&parsed.force, &t.force, sizeof t.force), 0);
+  // The last field, a calibration's per-finger scale, travels too.
+  SensingTables scaled = t;
+  scaled.finger_force_correction[2] = -0.03f;
+  const std::vector<std::uint8_t> scaled_blob = tables_blob(scaled);
+  ASSERT_EQ(parse_tables(scaled_blob.data(), scaled_blob.size(), &parsed).status,
+            TablesStatus::kOk);
+  EXPECT_EQ(parsed.finger_force_correction[0], 0.0f);
+  EXPECT_EQ(parsed.finger_force_correction[2], -0.03f);
 }
 
 TEST(SensingTables, EveryCorruptedByteIsRefusedAndLeavesTheTablesAlone) {
@@ -131,6 +139,11 @@ TEST(SensingTables, AValidCrcOverInconsistentValuesIsRefusedByField) {
   t = blob_tables();
   t.column_count = kMaxColumns + 1;
   EXPECT_STREQ(check_tables(t).field, "column_count");
+  t = blob_tables();
+  t.finger_force_correction[1] = -0.6f;  // under half the config's modulus: a wrong config
+  c = check_tables(t);
+  EXPECT_STREQ(c.field, "finger_force_correction");
+  EXPECT_EQ(c.index, 1);
 }
 
 TEST(SensingTables, HeaderCarriesTheSameBytes) {

@@ -11,8 +11,6 @@
 
 namespace ropegrip::sensing {
 
-inline constexpr int kFingerCount = 3;
-
 // The paper's three grasp moments (Fig. 4): initial (a), first contact (b),
 // completion (c); kApproach is the free motion between a and b.
 enum class GraspMoment : std::uint8_t { kInitial = 0, kApproach, kContact, kComplete };
@@ -219,6 +217,9 @@ class FingerSensing {
   float paper_confidence_ = 0.0f;
   float paper_confidence_for_ = -1.0f;  // the mismatch paper_confidence_ is for
   std::uint8_t outliers_ = 0;           // readings in a row rejected by the glitch gate
+  // Which finger this is (tables.finger_force_correction); GripperSensing sets it
+  // each update, a FingerSensing on its own is finger 0.
+  std::uint8_t finger_index_ = 0;
 };
 
 class GripperSensing {

@@ -9,7 +9,9 @@
 
 namespace ropegrip::sensing {
 
-inline constexpr std::uint16_t kTablesFormatVersion = 2;  // 2: column_lever_mm
+// 2: column_lever_mm; 3: finger_force_correction.
+inline constexpr std::uint16_t kTablesFormatVersion = 3;
+inline constexpr int kFingerCount = 3;        // fingers of the gripper, one rope sensor each
 inline constexpr int kMaxContactNodes = 12;   // the contact flank's nodes (N+3 … 2N+2)
 inline constexpr int kMaxLinkagePoints = 48;  // finger angle against sleeve travel
 inline constexpr int kMaxColumns = 40;        // first-contact positions s₀ of the response table
@@ -76,6 +78,14 @@ struct SensingTables {
   std::int16_t rotation[kMaxColumns][kMaxLevels] = {};  // Δφ since contact, kRotationScale rad
   std::int16_t force[kMaxColumns][kMaxLevels] = {};     // kForceScale N
   std::int16_t position[kMaxColumns][kMaxLevels] = {};  // contact s now, kPositionScale mm
+
+  // Each finger's force against the nominal finger the tables are for, less
+  // one (its own TPU modulus over the config's, from a per-finger
+  // calibration: docs/calibration.md): finger i's force estimates, both
+  // methods, are multiplied by 1 + finger_force_correction[i]. 0: the
+  // nominal finger. A departure from 1, not the scale itself, so that
+  // default tables are all zeros (.bss on the MCU, no image in flash).
+  float finger_force_correction[kFingerCount] = {};
 };
 
 inline constexpr float kRotationScale = 2e-5f;  // rad per unit (±0.65 rad)
