@@ -756,6 +756,47 @@ std::string calibrated_config_text(const std::string& config_text, const std::st
   return text;
 }
 
+namespace {
+
+// Each finger's Σ F_ref / Σ F̂ over the grasps (the experiment's sample rule,
+// as the modulus fit), with the standard error of the mean of its per-grasp
+// ratios.
+void fit_finger_scales(const sensing::SensingTables& tables,
+                       const std::vector<RecordedGrasp>& grasps,
+                       std::array<double, twin::kFingerCount>* scale,
+                       std::array<double, twin::kFingerCount>* stderr_out) {
+  std::array<double, twin::kFingerCount> sum_ref{}, sum_est{};
+  std::array<std::vector<double>, twin::kFingerCount> ratios;
+  for (const RecordedGrasp& g : grasps) {
+    const experiment::GraspEstimates est = experiment::estimate_grasp(tables, g.run);
+    for (std::size_t f = 0; f < twin::kFingerCount; ++f) {
+      double peak = 0.0;
+      for (const auto& r : g.reference_force_n) peak = std::max(peak, r[f]);
+      double r_sum = 0.0, f_sum = 0.0;
+      for (std::size_t k = 0; k < g.run.samples.size(); ++k) {
+        const double ref = g.reference_force_n[k][f];
+        const experiment::EstimateSample& e = est[k][f];
+        if (!(ref > 0.05 * peak) || !e.contact) continue;
+        r_sum += ref;
+        f_sum += e.model.force_n;
+      }
+      sum_ref[f] += r_sum;
+      sum_est[f] += f_sum;
+      if (f_sum > 0.0) ratios[f].push_back(r_sum / f_sum);
+    }
+  }
+  for (std::size_t f = 0; f < twin::kFingerCount; ++f) {
+    if (!(sum_est[f] > 0.0)) {
+      throw std::invalid_argument("calibrate_experiment: finger " + std::to_string(f + 1) +
+                                  " has no samples in contact in the calibration grasps");
+    }
+    (*scale)[f] = sum_ref[f] / sum_est[f];
+    (*stderr_out)[f] = mean_stderr(ratios[f]);
+  }
+}
+
+}  // namespace
+
 CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
                                           const experiment::ExperimentOptions& o,
                                           const experiment::ExperimentResult& uncalibrated) {
@@ -781,6 +822,7 @@ CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
       g.diameter_mm = d;
       g.contact_node = node;
       g.seed = o.seed * 1000003ull + 500000ull + k++;  // not one of the experiment's draws
+      if (o.one_gripper) g.gripper_seed = experiment::gripper_seed(o.seed);
       g.modulus_error = o.modulus_error;
       g.pulley_radius_error = o.pulley_radius_error;
       g.object_stiffness_n_per_mm = o.object_stiffness_n_per_mm;
@@ -795,7 +837,23 @@ CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
   calibrated.rope.pulley_radius_mm = out.fit.pulley_radius_mm;
   sensing::TableOptions options;
   options.threads = o.threads;
-  const sensing::SensingTables tables = sensing::build_sensing_tables(calibrated, options);
+  sensing::SensingTables tables = sensing::build_sensing_tables(calibrated, options);
+  if (o.one_gripper) {
+    // The same fingers in every grasp: each one's own scale, on top of the
+    // modulus (the modulus fit left their mean at 1).
+    out.per_finger = true;
+    fit_finger_scales(tables, grasps, &out.finger_force_scale, &out.finger_force_scale_stderr);
+    for (int i = 0; i < twin::kFingerCount; ++i) {
+      const double scale = out.finger_force_scale[static_cast<std::size_t>(i)];
+      // The tables' range (sensing_tables.cpp, check_tables).
+      if (!(scale >= 0.5 && scale <= 2.0)) {
+        throw std::invalid_argument("calibrate_experiment: finger " + std::to_string(i + 1) +
+                                    "'s force scale " + std::to_string(scale) +
+                                    " is outside 0.5 ... 2: that finger is not the config's");
+      }
+      tables.finger_force_correction[i] = static_cast<float>(scale - 1.0);
+    }
+  }
   for (const experiment::CaseResult& c : uncalibrated.cases) {
     const experiment::GraspEstimates est = experiment::estimate_grasp(tables, c.run);
     experiment::ScoreSums paper, model, paper_average, model_average;

@@ -73,6 +73,7 @@ struct ExperimentOptions {
   bool calibrate = false;
   bool fit_pulley_radius = false;  // with calibrate
   double table_diameter_mm = 0.0;  // > 0: the tables' rigid circle
+  bool one_gripper = false;        // every case with the same fingers
   std::string out_dir;
 };
 int run_experiment(const ExperimentOptions& options);

@@ -105,6 +105,7 @@ int run_experiment(const ExperimentOptions& o) {
   options.threads = o.threads;
   options.calibrate_pulley_radius = o.fit_pulley_radius;
   options.table_diameter_mm = o.table_diameter_mm;
+  options.one_gripper = o.one_gripper;
   const model::FingerGeometry geometry = model::build_finger_geometry(config);
   for (int node : o.nodes) {
     if (!geometry.is_contact_node(node)) {
@@ -212,6 +213,7 @@ int run_experiment(const ExperimentOptions& o) {
         {"modulus_error", o.modulus_error},
         {"pulley_radius_error", o.pulley_radius_error},
         {"seed", o.seed},
+        {"one_gripper", o.one_gripper},
         {"table_diameter_mm", o.table_diameter_mm > 0.0
                                   ? o.table_diameter_mm
                                   : sensing::TableOptions{}.table_diameter_mm},
@@ -242,6 +244,9 @@ int run_experiment(const ExperimentOptions& o) {
                             {"pulley_radius_factor", cal->fit.pulley_radius_factor},
                             {"pulley_radius_mm", cal->fit.pulley_radius_mm},
                             {"samples", cal->fit.samples},
+                            {"per_finger", cal->per_finger},
+                            {"finger_force_scale", cal->finger_force_scale},
+                            {"finger_force_scale_stderr", cal->finger_force_scale_stderr},
                             {"iterations", cal->fit.iterations},
                             {"seconds", cal->seconds}};
     }
@@ -250,10 +255,10 @@ int run_experiment(const ExperimentOptions& o) {
   }
   std::printf(
       "ropegrip experiment: %s, modulus error %+.1f %%, pulley radius error %+.1f %%, seed %llu, "
-      "%zu grasps x 3 fingers; tables for a %.1f mm circle\n",
+      "%zu grasps x 3 fingers%s; tables for a %.1f mm circle\n",
       config.source.c_str(), 100.0 * o.modulus_error, 100.0 * o.pulley_radius_error,
       static_cast<unsigned long long>(o.seed), r.cases.size(),
-      static_cast<double>(r.tables.table_diameter_mm));
+      o.one_gripper ? " (one gripper)" : "", static_cast<double>(r.tables.table_diameter_mm));
   std::printf(
       "force errors over samples above 5 %% of each finger's peak, against the twin's "
       "true force;\navg%%: the paper's measure (its Figs. 7c-9c), the three fingers' mean "
@@ -286,6 +291,15 @@ int run_experiment(const ExperimentOptions& o) {
       std::printf("    pulley radius %.4f mm = %.4f +- %.4f x the config's %.4f mm\n",
                   cal->fit.pulley_radius_mm, cal->fit.pulley_radius_factor,
                   cal->fit.pulley_radius_factor_stderr, config.rope.pulley_radius_mm);
+    }
+    if (cal->per_finger) {
+      std::printf("    and each finger's force (one gripper):");
+      for (int i = 0; i < twin::kFingerCount; ++i) {
+        const auto f = static_cast<std::size_t>(i);
+        std::printf(" %d: %.4f +- %.4f", i + 1, cal->finger_force_scale[f],
+                    cal->finger_force_scale_stderr[f]);
+      }
+      std::printf("\n");
     }
   }
   std::printf("\ntables %.1f s, grasps %.1f s (%d threads)\n", r.tables_seconds, r.grasps_seconds,

@@ -97,6 +97,9 @@ int main(int argc, char** argv) {
                              "twin's rope radius on the pulley larger than the config's by this "
                              "fraction");
   experiment_cmd->add_option("--seed", exp.seed, "seed of the twin's spreads and noise");
+  experiment_cmd->add_flag("--one-gripper", exp.one_gripper,
+                           "every case with the same gripper (its fingers' spreads drawn once); "
+                           "with --calibrate, each finger's force is calibrated too");
   experiment_cmd->add_option("--final-force-n", exp.final_force_n, "per-finger force to stop at")
       ->check(CLI::Range(0.1, 100.0));
   experiment_cmd->add_option("--noise-lsb", exp.noise_lsb, "angle-sensor noise (counts, σ)")

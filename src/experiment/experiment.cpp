@@ -75,6 +75,10 @@ MethodScore ScoreSums::score() const {
   return s;
 }
 
+std::uint64_t gripper_seed(std::uint64_t seed) {
+  return seed ^ 0x9E3779B97F4A7C15ull;
+}
+
 GraspEstimates estimate_grasp(const sensing::SensingTables& tables, const twin::GraspRun& run) {
   // The wall of DESIGN.md §2.3: only time, microsteps and ADC codes cross it.
   sensing::GripperSensing sensing;
@@ -182,8 +186,10 @@ ExperimentResult run_experiment(const model::GripperConfig& config, const Experi
       twin::GraspCase grasp;
       grasp.diameter_mm = c.diameter_mm;
       grasp.contact_node = c.node;
-      // Each case its own draw of hidden departures, reproducible from the seed.
+      // Each case its own noise (and, but for one gripper, its own hidden
+      // departures), reproducible from the seed.
       grasp.seed = o.seed * 1000003ull + k;
+      if (o.one_gripper) grasp.gripper_seed = gripper_seed(o.seed);
       grasp.modulus_error = o.modulus_error;
       grasp.pulley_radius_error = o.pulley_radius_error;
       grasp.object_stiffness_n_per_mm = o.object_stiffness_n_per_mm;

@@ -79,6 +79,40 @@ TEST(Calibration, APulleyRadiusOffIsFittedWithTheModulus) {
   EXPECT_GT(modulus_only.model_overall.score().mean_rel_error, after + 0.005);
 }
 
+TEST(Calibration, OneGripperIsCalibratedFingerByFinger) {
+  // One gripper for all cases and the calibration's grasps: each finger's
+  // hidden modulus (2 % spread) is the same everywhere, so each finger's
+  // scale can be fitted and carried by the tables (docs/calibration.md).
+  const model::GripperConfig config = model::load_preset("paper");
+  experiment::ExperimentOptions o;
+  o.one_gripper = true;
+  o.diameters_mm = {90.0};
+  o.nodes = {13, 14};
+  const experiment::ExperimentResult off = experiment::run_experiment(config, o);
+  const CalibratedExperiment cal = calibrate_experiment(config, o, off);
+  ASSERT_TRUE(cal.per_finger);
+  const twin::GraspRun& run = off.cases[0].run;
+  for (std::size_t f = 0; f < twin::kFingerCount; ++f) {
+    // The same fingers in both cases.
+    EXPECT_EQ(run.truths[f].modulus_mpa, off.cases[1].run.truths[f].modulus_mpa);
+    // Force ∝ E for the same shape: the scale is the finger's modulus over
+    // the fitted one, within the fit's own scatter.
+    const double truth = run.truths[f].modulus_mpa / cal.fit.modulus_mpa;
+    std::printf("finger %zu: scale %.4f +- %.4f, modulus ratio %.4f\n", f + 1,
+                cal.finger_force_scale[f], cal.finger_force_scale_stderr[f], truth);
+    EXPECT_NEAR(cal.finger_force_scale[f], truth, 0.006) << "finger " << f + 1;
+    EXPECT_GT(cal.finger_force_scale_stderr[f], 0.0);
+  }
+  // The fingers differ by more than the fit resolves, so the rescored error
+  // is lower than the uncalibrated one.
+  EXPECT_LT(cal.model_overall.score().mean_rel_error, off.model.score().mean_rel_error - 0.003);
+  // Without one gripper the calibration stays global.
+  o.one_gripper = false;
+  const experiment::ExperimentResult each = experiment::run_experiment(config, o);
+  EXPECT_NE(each.cases[0].run.truths[0].modulus_mpa, each.cases[1].run.truths[0].modulus_mpa);
+  EXPECT_FALSE(calibrate_experiment(config, o, each).per_finger);
+}
+
 // A twin grasp as a real board's log has it: no reference force.
 RecordedGrasp without_reference(const twin::GraspRun& run, const std::string& source) {
   RecordedGrasp r = recorded_grasp(run, source);

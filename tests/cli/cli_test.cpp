@@ -166,9 +166,13 @@ TEST(Cli, ExperimentWithTablesForTheObjectsDiameter) {
   EXPECT_LT(average["mean_rel_error"].get<double>(), 0.06);
   EXPECT_FALSE(average.contains("node_hit_rate"));
   EXPECT_TRUE(j["cases"][1]["finger_average"].contains("stage_rel_error"));
-  const CliRun text = run("experiment --diameters-mm 80 --nodes 11 --table-diameter-mm 80");
+  EXPECT_FALSE(j["one_gripper"].get<bool>());
+  const CliRun text =
+      run("experiment --diameters-mm 80 --nodes 11 --table-diameter-mm 80 --one-gripper");
   ASSERT_EQ(text.status, 0) << text.err;
-  EXPECT_NE(text.out.find("tables for a 80.0 mm circle"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("1 grasps x 3 fingers (one gripper); tables for a 80.0 mm circle"),
+            std::string::npos)
+      << text.out;
   EXPECT_NE(text.out.find("avg%"), std::string::npos) << text.out;
 }
 

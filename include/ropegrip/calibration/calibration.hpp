@@ -139,6 +139,13 @@ struct CalibratedExperiment {
   // The paper's measure (experiment.hpp), likewise.
   std::vector<experiment::ScoreSums> paper_average, model_average;
   experiment::ScoreSums paper_average_overall, model_average_overall;
+  // One gripper (ExperimentOptions::one_gripper): each finger's force scale
+  // fitted on the calibration grasps after the modulus, Σ F_ref / Σ F̂ over
+  // that finger's samples, and the standard error from its per-grasp
+  // ratios; the rescored experiment's tables carry them.
+  bool per_finger = false;
+  std::array<double, twin::kFingerCount> finger_force_scale{1.0, 1.0, 1.0};
+  std::array<double, twin::kFingerCount> finger_force_scale_stderr{};
   double seconds = 0.0;
 };
 CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,

@@ -31,7 +31,16 @@ struct ExperimentOptions {
   // > 0: the estimator's tables for a rigid circle of this diameter (else
   // sensing::TableOptions' 90 mm), e.g. the object's own (docs/sensing.md §6).
   double table_diameter_mm = 0.0;
+  // Every case (and the calibration's grasps) with the same gripper: its
+  // fingers' hidden departures drawn once, from gripper_seed(seed), as a lab
+  // runs the paper's nine grasps with one gripper. Off: each case draws its
+  // own (the default, and what the published figures use).
+  bool one_gripper = false;
 };
+
+// The twin's gripper seed of a one-gripper experiment with this seed (no
+// case's own seed).
+std::uint64_t gripper_seed(std::uint64_t seed);
 
 // What the estimator said at one tick, per finger, for both methods.
 struct EstimateSample {
