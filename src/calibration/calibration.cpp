@@ -645,6 +645,16 @@ std::string describe_fit(const ModulusFit& fit, const model::GripperConfig& conf
       out << line;
     }
     out << "\n";
+    if (fit.per_finger_fitted) {
+      out << "each finger's modulus over it (one gripper, --per-finger):";
+      for (std::size_t f = 0; f < twin::kFingerCount; ++f) {
+        std::snprintf(line, sizeof line, " %zu: %.4f -> %.4f +- %.4f", f + 1,
+                      config.material.finger_modulus_factors[f], fit.finger_modulus_factors[f],
+                      fit.finger_modulus_factors_stderr[f]);
+        out << line;
+      }
+      out << "\n";
+    }
   } else {
     std::snprintf(line, sizeof line,
                   "TPU modulus: %.3f MPa, not fitted (a rigid object's shape says nothing of E: "
@@ -706,6 +716,18 @@ std::string calibrated_config_text(const std::string& config_text, const std::st
   };
   std::vector<Key> keys;
   if (fit.modulus_fitted) keys.push_back({"[material]", "youngs_modulus_mpa", value, note});
+  if (fit.per_finger_fitted) {
+    char factors[128];
+    std::snprintf(factors, sizeof factors, "[%.4f, %.4f, %.4f]", fit.finger_modulus_factors[0],
+                  fit.finger_modulus_factors[1], fit.finger_modulus_factors[2]);
+    char factors_note[256];
+    std::snprintf(factors_note, sizeof factors_note,
+                  "# Calibrated by `ropegrip calibrate --per-finger`: standard errors %.4f, %.4f, "
+                  "%.4f.",
+                  fit.finger_modulus_factors_stderr[0], fit.finger_modulus_factors_stderr[1],
+                  fit.finger_modulus_factors_stderr[2]);
+    keys.push_back({"[material]", "finger_modulus_factors", factors, factors_note});
+  }
   if (fit.pulley_radius_fitted) {
     char radius[64];
     std::snprintf(radius, sizeof radius, "%.4f", fit.pulley_radius_mm);
@@ -753,18 +775,16 @@ std::string calibrated_config_text(const std::string& config_text, const std::st
   if (fit.pulley_radius_fitted &&
       std::fabs(check.rope.pulley_radius_mm - std::stod(keys.back().value)) > 1e-9)
     throw std::logic_error("calibrated config: the pulley radius did not round-trip");
+  for (std::size_t f = 0; fit.per_finger_fitted && f < twin::kFingerCount; ++f) {
+    if (std::fabs(check.material.finger_modulus_factors[f] - fit.finger_modulus_factors[f]) >
+        0.6e-4)
+      throw std::logic_error("calibrated config: the finger modulus factors did not round-trip");
+  }
   return text;
 }
 
-namespace {
-
-// Each finger's Σ F_ref / Σ F̂ over the grasps (the experiment's sample rule,
-// as the modulus fit), with the standard error of the mean of its per-grasp
-// ratios.
-void fit_finger_scales(const sensing::SensingTables& tables,
-                       const std::vector<RecordedGrasp>& grasps,
-                       std::array<double, twin::kFingerCount>* scale,
-                       std::array<double, twin::kFingerCount>* stderr_out) {
+void fit_finger_factors(const sensing::SensingTables& tables, const model::GripperConfig& fitted,
+                        const std::vector<RecordedGrasp>& grasps, ModulusFit* fit) {
   std::array<double, twin::kFingerCount> sum_ref{}, sum_est{};
   std::array<std::vector<double>, twin::kFingerCount> ratios;
   for (const RecordedGrasp& g : grasps) {
@@ -776,6 +796,7 @@ void fit_finger_scales(const sensing::SensingTables& tables,
       for (std::size_t k = 0; k < g.run.samples.size(); ++k) {
         const double ref = g.reference_force_n[k][f];
         const experiment::EstimateSample& e = est[k][f];
+        // The experiment's sample rule: reference above 5 % of its peak, in contact.
         if (!(ref > 0.05 * peak) || !e.contact) continue;
         r_sum += ref;
         f_sum += e.model.force_n;
@@ -787,15 +808,29 @@ void fit_finger_scales(const sensing::SensingTables& tables,
   }
   for (std::size_t f = 0; f < twin::kFingerCount; ++f) {
     if (!(sum_est[f] > 0.0)) {
-      throw std::invalid_argument("calibrate_experiment: finger " + std::to_string(f + 1) +
-                                  " has no samples in contact in the calibration grasps");
+      throw std::invalid_argument("per-finger calibration: finger " + std::to_string(f + 1) +
+                                  " has no samples in contact with a reference force");
     }
-    (*scale)[f] = sum_ref[f] / sum_est[f];
-    (*stderr_out)[f] = mean_stderr(ratios[f]);
+    const double base = fitted.material.finger_modulus_factors[f];
+    const double factor = base * sum_ref[f] / sum_est[f];
+    if (!(factor >= 0.5 && factor <= 2.0)) {
+      throw std::invalid_argument("per-finger calibration: finger " + std::to_string(f + 1) +
+                                  "'s modulus factor " + std::to_string(factor) +
+                                  " is outside 0.5 ... 2 (expected a few per cent from 1): its "
+                                  "logs are not of this gripper's finger");
+    }
+    fit->finger_modulus_factors[f] = factor;
+    fit->finger_modulus_factors_stderr[f] = base * mean_stderr(ratios[f]);
   }
+  fit->per_finger_fitted = true;
 }
 
-}  // namespace
+void fit_finger_factors(const model::GripperConfig& fitted,
+                        const std::vector<RecordedGrasp>& grasps, int threads, ModulusFit* fit) {
+  sensing::TableOptions options;
+  options.threads = threads;
+  fit_finger_factors(sensing::build_sensing_tables(fitted, options), fitted, grasps, fit);
+}
 
 CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
                                           const experiment::ExperimentOptions& o,
@@ -839,19 +874,12 @@ CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
   options.threads = o.threads;
   sensing::SensingTables tables = sensing::build_sensing_tables(calibrated, options);
   if (o.one_gripper) {
-    // The same fingers in every grasp: each one's own scale, on top of the
-    // modulus (the modulus fit left their mean at 1).
-    out.per_finger = true;
-    fit_finger_scales(tables, grasps, &out.finger_force_scale, &out.finger_force_scale_stderr);
+    // The same fingers in every grasp: each one's own modulus, on top of the
+    // gripper's (the tables carry them as the generator would).
+    fit_finger_factors(tables, calibrated, grasps, &out.fit);
     for (int i = 0; i < twin::kFingerCount; ++i) {
-      const double scale = out.finger_force_scale[static_cast<std::size_t>(i)];
-      // The tables' range (sensing_tables.cpp, check_tables).
-      if (!(scale >= 0.5 && scale <= 2.0)) {
-        throw std::invalid_argument("calibrate_experiment: finger " + std::to_string(i + 1) +
-                                    "'s force scale " + std::to_string(scale) +
-                                    " is outside 0.5 ... 2: that finger is not the config's");
-      }
-      tables.finger_force_correction[i] = static_cast<float>(scale - 1.0);
+      tables.finger_force_correction[i] =
+          static_cast<float>(out.fit.finger_modulus_factors[static_cast<std::size_t>(i)] - 1.0);
     }
   }
   for (const experiment::CaseResult& c : uncalibrated.cases) {

@@ -30,6 +30,12 @@ int run_calibrate(const CalibrateOptions& o) {
                                                      o.threads);
     } else {
       fit = calibration::fit_modulus(config, grasps, o.threads, {}, o.fit_pulley_radius);
+      if (o.per_finger) {
+        model::GripperConfig fitted = config;
+        fitted.material.youngs_modulus_mpa = fit.modulus_mpa;
+        fitted.rope.pulley_radius_mm = fit.pulley_radius_mm;
+        calibration::fit_finger_factors(fitted, grasps, o.threads, &fit);
+      }
     }
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
@@ -82,6 +88,9 @@ int run_calibrate(const CalibrateOptions& o) {
         doc["pulley_radius_factor_stderr"] = nullptr;
     }
     doc["modulus_fitted"] = fit.modulus_fitted;
+    doc["per_finger_fitted"] = fit.per_finger_fitted;
+    doc["finger_modulus_factors"] = fit.finger_modulus_factors;
+    doc["finger_modulus_factors_stderr"] = fit.finger_modulus_factors_stderr;
     if (fit.object_diameter_mm > 0.0) doc["object_diameter_mm"] = fit.object_diameter_mm;
     if (fit.object_stiffness_n_per_mm > 0.0)
       doc["object_stiffness_n_per_mm"] = fit.object_stiffness_n_per_mm;

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -48,6 +49,7 @@ struct SimulateOptions {
   double diameter_mm = 0.0;
   int contact_node = 0;
   std::uint64_t seed = 1;
+  std::optional<std::uint64_t> gripper_seed;  // set: the fingers' spreads from it
   double modulus_error = 0.0;
   double pulley_radius_error = 0.0;
   double object_stiffness_n_per_mm = 0.0;
@@ -84,6 +86,7 @@ struct CalibrateOptions {
   std::string out_path;
   double object_stiffness_n_per_mm = 0.0;  // > 0: reference-free, an object of this stiffness
   bool fit_pulley_radius = false;          // also the rope's effective pulley radius
+  bool per_finger = false;                 // also each finger's modulus (logs of one gripper)
   double object_diameter_mm = 0.0;         // > 0: reference-free, a rigid object this size
   int threads = 2;
   bool json = false;

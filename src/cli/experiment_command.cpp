@@ -234,21 +234,22 @@ int run_experiment(const ExperimentOptions& o) {
           average_json(cal->paper_average_overall.score());
       doc["overall"]["finger_average"]["model_calibrated"] =
           average_json(cal->model_average_overall.score());
-      doc["calibration"] = {{"modulus_factor", cal->fit.factor},
-                            {"modulus_factor_stderr", cal->fit.factor_stderr},
-                            {"modulus_mpa", cal->fit.modulus_mpa},
-                            {"config_modulus_mpa", config.material.youngs_modulus_mpa},
-                            {"diameters_mm", cal->calibration_diameters_mm},
-                            {"nodes", cal->calibration_nodes},
-                            {"pulley_radius_fitted", cal->fit.pulley_radius_fitted},
-                            {"pulley_radius_factor", cal->fit.pulley_radius_factor},
-                            {"pulley_radius_mm", cal->fit.pulley_radius_mm},
-                            {"samples", cal->fit.samples},
-                            {"per_finger", cal->per_finger},
-                            {"finger_force_scale", cal->finger_force_scale},
-                            {"finger_force_scale_stderr", cal->finger_force_scale_stderr},
-                            {"iterations", cal->fit.iterations},
-                            {"seconds", cal->seconds}};
+      doc["calibration"] = {
+          {"modulus_factor", cal->fit.factor},
+          {"modulus_factor_stderr", cal->fit.factor_stderr},
+          {"modulus_mpa", cal->fit.modulus_mpa},
+          {"config_modulus_mpa", config.material.youngs_modulus_mpa},
+          {"diameters_mm", cal->calibration_diameters_mm},
+          {"nodes", cal->calibration_nodes},
+          {"pulley_radius_fitted", cal->fit.pulley_radius_fitted},
+          {"pulley_radius_factor", cal->fit.pulley_radius_factor},
+          {"pulley_radius_mm", cal->fit.pulley_radius_mm},
+          {"samples", cal->fit.samples},
+          {"per_finger_fitted", cal->fit.per_finger_fitted},
+          {"finger_modulus_factors", cal->fit.finger_modulus_factors},
+          {"finger_modulus_factors_stderr", cal->fit.finger_modulus_factors_stderr},
+          {"iterations", cal->fit.iterations},
+          {"seconds", cal->seconds}};
     }
     std::cout << doc.dump(2) << "\n";
     return 0;
@@ -292,12 +293,12 @@ int run_experiment(const ExperimentOptions& o) {
                   cal->fit.pulley_radius_mm, cal->fit.pulley_radius_factor,
                   cal->fit.pulley_radius_factor_stderr, config.rope.pulley_radius_mm);
     }
-    if (cal->per_finger) {
-      std::printf("    and each finger's force (one gripper):");
+    if (cal->fit.per_finger_fitted) {
+      std::printf("    and each finger's modulus over it (one gripper):");
       for (int i = 0; i < twin::kFingerCount; ++i) {
         const auto f = static_cast<std::size_t>(i);
-        std::printf(" %d: %.4f +- %.4f", i + 1, cal->finger_force_scale[f],
-                    cal->finger_force_scale_stderr[f]);
+        std::printf(" %d: %.4f +- %.4f", i + 1, cal->fit.finger_modulus_factors[f],
+                    cal->fit.finger_modulus_factors_stderr[f]);
       }
       std::printf("\n");
     }

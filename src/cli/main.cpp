@@ -67,6 +67,9 @@ int main(int argc, char** argv) {
   simulate_cmd->add_option("--diameter-mm", sim.diameter_mm, "object diameter")->required();
   simulate_cmd->add_option("--contact-node", sim.contact_node, "node of first contact")->required();
   simulate_cmd->add_option("--seed", sim.seed, "seed of the twin's spreads and noise");
+  simulate_cmd->add_option("--gripper-seed", sim.gripper_seed,
+                           "draw the fingers' spreads from this seed instead (the same gripper "
+                           "for every grasp that names it; noise still from --seed)");
   simulate_cmd->add_option("--modulus-error", sim.modulus_error,
                            "twin TPU stiffer than the config by this fraction");
   simulate_cmd->add_option("--pulley-radius-error", sim.pulley_radius_error,
@@ -148,6 +151,12 @@ int main(int argc, char** argv) {
       ->check(CLI::PositiveNumber)
       ->excludes("--object-stiffness-n-per-mm")
       ->excludes("--fit-pulley-radius");
+  calibrate_cmd
+      ->add_flag("--per-finger", cal.per_finger,
+                 "also each finger's own modulus (material.finger_modulus_factors); the logs "
+                 "must all be of one gripper (needs the reference force)")
+      ->excludes("--object-stiffness-n-per-mm")
+      ->excludes("--object-diameter-mm");
   calibrate_cmd->add_option("--threads", cal.threads, "worker threads")->check(CLI::Range(1, 64));
   calibrate_cmd->add_flag("--json", cal.json, "print one JSON document on stdout");
 

@@ -46,6 +46,7 @@ int run_simulate(const SimulateOptions& o) {
   grasp.diameter_mm = o.diameter_mm;
   grasp.contact_node = o.contact_node;
   grasp.seed = o.seed;
+  grasp.gripper_seed = o.gripper_seed;
   grasp.modulus_error = o.modulus_error;
   grasp.pulley_radius_error = o.pulley_radius_error;
   grasp.object_stiffness_n_per_mm = o.object_stiffness_n_per_mm;

@@ -78,6 +78,31 @@ class TableReader {
     return v;
   }
 
+  // An array of exactly `count` numbers, each within the range.
+  std::vector<double> numbers(const char* key, std::size_t count, const Range& r) {
+    const std::string expected =
+        "an array of " + std::to_string(count) + " numbers, each " + describe(r);
+    const toml::node& n = require(key, expected);
+    const auto* a = n.as_array();
+    if (a == nullptr || a->size() != count) fail_at(n, key, show(n), expected);
+    std::vector<double> out;
+    for (const toml::node& e : *a) {
+      double v = 0.0;
+      if (const auto* f = e.as_floating_point()) {
+        v = f->get();
+      } else if (const auto* i = e.as_integer()) {
+        v = static_cast<double>(i->get());
+      } else {
+        fail_at(n, key, show(n), expected);
+      }
+      const bool low = r.min_open ? v > r.min : v >= r.min;
+      const bool high = r.max_open ? v < r.max : v <= r.max;
+      if (!std::isfinite(v) || !low || !high) fail_at(n, key, show(n), expected);
+      out.push_back(v);
+    }
+    return out;
+  }
+
   int integer(const char* key, int min, int max) {
     const std::string expected =
         "an integer from " + std::to_string(min) + " to " + std::to_string(max);
@@ -248,6 +273,11 @@ GripperConfig parse_table(const toml::table& root, const std::string& source) {
     TableReader r(require_table(root, "material", source), "material", source);
     c.material.youngs_modulus_mpa = r.number("youngs_modulus_mpa", {0.0, 1e6, true, false, "MPa"});
     c.material.poisson_ratio = r.number("poisson_ratio", {0.0, 0.5, false, true, ""});
+    const std::vector<double> factors =
+        r.numbers("finger_modulus_factors", kFingerCount, {0.5, 2.0, false, false, ""});
+    for (int i = 0; i < kFingerCount; ++i)
+      c.material.finger_modulus_factors[static_cast<std::size_t>(i)] =
+          factors[static_cast<std::size_t>(i)];
     r.finish();
   }
   {
@@ -407,8 +437,11 @@ std::string to_toml(const GripperConfig& c) {
                                     {"flank_thickness_mm", c.finger.flank_thickness_mm},
                                     {"crossbeam_thickness_mm", c.finger.crossbeam_thickness_mm},
                                     {"width_mm", c.finger.width_mm}});
+  toml::array finger_factors;
+  for (double f : c.material.finger_modulus_factors) finger_factors.push_back(f);
   root.insert("material", toml::table{{"youngs_modulus_mpa", c.material.youngs_modulus_mpa},
-                                      {"poisson_ratio", c.material.poisson_ratio}});
+                                      {"poisson_ratio", c.material.poisson_ratio},
+                                      {"finger_modulus_factors", finger_factors}});
   root.insert("mesh", toml::table{{"elements_per_segment", c.mesh.elements_per_segment}});
   toml::table rope{{"pulley_radius_mm", c.rope.pulley_radius_mm},
                    {"spring_tension_n", c.rope.spring_tension_n}};

@@ -141,8 +141,9 @@ GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& gr
   const model::TwinParams& tw = config.twin;
   for (int i = 0; i < kFingerCount; ++i) {
     FingerTruth t;
-    t.modulus_mpa = config.material.youngs_modulus_mpa * (1.0 + grasp.modulus_error) *
-                    (1.0 + tw.modulus_spread * hidden.gaussian());
+    t.modulus_mpa = config.material.youngs_modulus_mpa *
+                    config.material.finger_modulus_factors[static_cast<std::size_t>(i)] *
+                    (1.0 + grasp.modulus_error) * (1.0 + tw.modulus_spread * hidden.gaussian());
     t.pivot_radius_mm = config.linkage.pivot_radius_mm + tw.pivot_spread_mm * hidden.gaussian();
     t.sensor_offset_counts =
         tw.sensor_offset_counts + tw.sensor_offset_spread_counts * hidden.gaussian();

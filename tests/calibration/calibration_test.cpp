@@ -90,7 +90,7 @@ TEST(Calibration, OneGripperIsCalibratedFingerByFinger) {
   o.nodes = {13, 14};
   const experiment::ExperimentResult off = experiment::run_experiment(config, o);
   const CalibratedExperiment cal = calibrate_experiment(config, o, off);
-  ASSERT_TRUE(cal.per_finger);
+  ASSERT_TRUE(cal.fit.per_finger_fitted);
   const twin::GraspRun& run = off.cases[0].run;
   for (std::size_t f = 0; f < twin::kFingerCount; ++f) {
     // The same fingers in both cases.
@@ -98,10 +98,10 @@ TEST(Calibration, OneGripperIsCalibratedFingerByFinger) {
     // Force ∝ E for the same shape: the scale is the finger's modulus over
     // the fitted one, within the fit's own scatter.
     const double truth = run.truths[f].modulus_mpa / cal.fit.modulus_mpa;
-    std::printf("finger %zu: scale %.4f +- %.4f, modulus ratio %.4f\n", f + 1,
-                cal.finger_force_scale[f], cal.finger_force_scale_stderr[f], truth);
-    EXPECT_NEAR(cal.finger_force_scale[f], truth, 0.006) << "finger " << f + 1;
-    EXPECT_GT(cal.finger_force_scale_stderr[f], 0.0);
+    std::printf("finger %zu: factor %.4f +- %.4f, modulus ratio %.4f\n", f + 1,
+                cal.fit.finger_modulus_factors[f], cal.fit.finger_modulus_factors_stderr[f], truth);
+    EXPECT_NEAR(cal.fit.finger_modulus_factors[f], truth, 0.006) << "finger " << f + 1;
+    EXPECT_GT(cal.fit.finger_modulus_factors_stderr[f], 0.0);
   }
   // The fingers differ by more than the fit resolves, so the rescored error
   // is lower than the uncalibrated one.
@@ -110,7 +110,7 @@ TEST(Calibration, OneGripperIsCalibratedFingerByFinger) {
   o.one_gripper = false;
   const experiment::ExperimentResult each = experiment::run_experiment(config, o);
   EXPECT_NE(each.cases[0].run.truths[0].modulus_mpa, each.cases[1].run.truths[0].modulus_mpa);
-  EXPECT_FALSE(calibrate_experiment(config, o, each).per_finger);
+  EXPECT_FALSE(calibrate_experiment(config, o, each).fit.per_finger_fitted);
 }
 
 // A twin grasp as a real board's log has it: no reference force.

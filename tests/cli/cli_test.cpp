@@ -202,6 +202,41 @@ TEST(Cli, CalibrateFitsTheModulusFromSimulatedLogsAndWritesACheckedConfig) {
   EXPECT_NE(text.str().find("# Calibrated by `ropegrip calibrate`"), std::string::npos);
   EXPECT_NE(text.str().find("# Printed TPU spans"), std::string::npos);  // comments kept
 
+  // One gripper's logs (the same --gripper-seed), each finger fitted too:
+  // the factors find the twin's hidden moduli over the fitted one.
+  std::string one_gripper;
+  std::vector<nlohmann::json> sims;
+  for (const char* args : {"--diameter-mm 85 --contact-node 12 --seed 11",
+                           "--diameter-mm 95 --contact-node 14 --seed 12"}) {
+    const std::string csv = ::testing::TempDir() + "/one_" + std::to_string(sims.size()) + ".csv";
+    const CliRun sim =
+        run(std::string("simulate --gripper-seed 5 --json ") + args + " --out " + csv);
+    ASSERT_EQ(sim.status, 0) << sim.err;
+    sims.push_back(nlohmann::json::parse(sim.out));
+    one_gripper += " " + csv;
+  }
+  const std::string per_finger_toml = ::testing::TempDir() + "/per_finger.toml";
+  const CliRun pf =
+      run("calibrate" + one_gripper + " --per-finger --json --out " + per_finger_toml);
+  ASSERT_EQ(pf.status, 0) << pf.err;
+  const auto fitted = nlohmann::json::parse(pf.out);
+  ASSERT_TRUE(fitted["per_finger_fitted"].get<bool>());
+  for (size_t f = 0; f < 3; ++f) {
+    const double hidden = sims[0]["fingers"][f]["hidden"]["modulus_mpa"].get<double>();
+    EXPECT_EQ(hidden, sims[1]["fingers"][f]["hidden"]["modulus_mpa"].get<double>());
+    EXPECT_NEAR(fitted["finger_modulus_factors"][f].get<double>(),
+                hidden / fitted["modulus_mpa"].get<double>(), 0.015)
+        << "finger " << f + 1;
+  }
+  EXPECT_EQ(run("config --check " + per_finger_toml).status, 0);
+  std::ifstream pf_in(per_finger_toml);
+  std::stringstream pf_text;
+  pf_text << pf_in.rdbuf();
+  EXPECT_NE(pf_text.str().find("# Calibrated by `ropegrip calibrate --per-finger`"),
+            std::string::npos);
+  EXPECT_EQ(run("calibrate" + one_gripper + " --per-finger --object-stiffness-n-per-mm 2").status,
+            2);
+
   // With the pulley radius: both keys rewritten, and said so.
   const std::string both = ::testing::TempDir() + "/calibrated_pulley.toml";
   const CliRun p = run("calibrate" + logs + " --fit-pulley-radius --out " + both);

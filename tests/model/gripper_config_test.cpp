@@ -118,6 +118,26 @@ TEST(GripperConfig, MistypedValues) {
       std::string::npos);
 }
 
+TEST(GripperConfig, EachFingersModulusFactorIsReadAndChecked) {
+  const GripperConfig c = parse_gripper_config(
+      with_line("finger_modulus_factors", "finger_modulus_factors = [0.98, 1, 1.025]"), "my.toml");
+  EXPECT_EQ(c.material.finger_modulus_factors[0], 0.98);
+  EXPECT_EQ(c.material.finger_modulus_factors[1], 1.0);  // an integer is a number
+  EXPECT_EQ(c.material.finger_modulus_factors[2], 1.025);
+  const std::string expected =
+      ": expected an array of 3 numbers, each a finite number >= 0.5 and <= 2";
+  for (const char* bad : {"[1.0, 1.0]", "[1.0, 1.0, 1.0, 1.0]", "[1.0, 0.4, 1.0]",
+                          "[1.0, nan, 1.0]", "[1.0, \"x\", 1.0]", "1.0"}) {
+    const std::string e = error_of(
+        with_line("finger_modulus_factors", std::string("finger_modulus_factors = ") + bad));
+    EXPECT_NE(e.find("material.finger_modulus_factors = "), std::string::npos) << e;
+    EXPECT_NE(e.find(expected), std::string::npos) << e;
+  }
+  EXPECT_NE(error_of(with_line("finger_modulus_factors", ""))
+                .find("missing key material.finger_modulus_factors"),
+            std::string::npos);
+}
+
 TEST(GripperConfig, NonFiniteValues) {
   for (const char* v : {"nan", "inf", "-inf"}) {
     const std::string e =

@@ -146,6 +146,20 @@ TEST(SensingTables, AValidCrcOverInconsistentValuesIsRefusedByField) {
   EXPECT_EQ(c.index, 1);
 }
 
+TEST(SensingTables, TheConfigsFingerModuliBecomeTheForceCorrections) {
+  model::GripperConfig c = model::load_preset("paper");
+  c.material.finger_modulus_factors = {0.98, 1.0, 1.03};
+  TableOptions o;
+  o.columns = 4;
+  o.levels = 6;
+  o.elements_per_segment = 1;
+  const SensingTables t = build_sensing_tables(c, o);
+  EXPECT_FLOAT_EQ(t.finger_force_correction[0], -0.02f);
+  EXPECT_EQ(t.finger_force_correction[1], 0.0f);
+  EXPECT_FLOAT_EQ(t.finger_force_correction[2], 0.03f);
+  EXPECT_EQ(paper_tables().finger_force_correction[0], 0.0f);
+}
+
 TEST(SensingTables, HeaderCarriesTheSameBytes) {
   const std::vector<std::uint8_t> blob = tables_blob(blob_tables());
   const std::string h = tables_header(blob_tables(), "preset:paper");

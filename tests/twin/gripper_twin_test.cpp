@@ -175,6 +175,13 @@ TEST(GripperTwin, AGripperSeedKeepsTheSameFingersAcrossCases) {
     EXPECT_NE(first.truth(i).modulus_mpa, other_gripper.truth(i).modulus_mpa) << i;
     EXPECT_NE(first.truth(i).modulus_mpa, own.truth(i).modulus_mpa) << i;
   }
+  // The config's own per-finger moduli are the fingers' nominal ones.
+  model::GripperConfig factored = c;
+  factored.material.finger_modulus_factors = {1.1, 1.0, 0.95};
+  factored.twin.modulus_spread = 0.0;
+  const GripperTwin nominal(factored, g);
+  EXPECT_DOUBLE_EQ(nominal.truth(0).modulus_mpa, 1.1 * c.material.youngs_modulus_mpa);
+  EXPECT_DOUBLE_EQ(nominal.truth(2).modulus_mpa, 0.95 * c.material.youngs_modulus_mpa);
   // Without a gripper seed the departures follow the case's seed.
   GraspCase plain;
   plain.diameter_mm = 90.0;

@@ -64,6 +64,12 @@ struct ModulusFit {
   // False for the known-diameter fit: it says nothing of E (factor stays 1).
   bool modulus_fitted = true;
   double object_diameter_mm = 0.0;  // > 0: the known-diameter fit, rigid objects of this size
+  // Each finger's own modulus (fit_finger_factors: one gripper's grasps):
+  // material.finger_modulus_factors for the calibrated config, and their
+  // standard errors. Else the config's, unfitted.
+  bool per_finger_fitted = false;
+  std::array<double, twin::kFingerCount> finger_modulus_factors{1.0, 1.0, 1.0};
+  std::array<double, twin::kFingerCount> finger_modulus_factors_stderr{};
 };
 
 // Least-squares fit of the TPU modulus: estimates each grasp with tables
@@ -81,6 +87,19 @@ struct ModulusFit {
 ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
                        int threads = 2, sensing::TableOptions table_options = {},
                        bool fit_pulley_radius = false);
+
+// After the modulus (docs/calibration.md "One gripper, finger by finger"):
+// with the tables of `fitted` (the config at the fitted modulus and pulley
+// radius), each finger's Σ F_ref / Σ F̂ over all the grasps, the fit's sample
+// rule; fit->finger_modulus_factors become fitted's factors times these,
+// with the standard error of each finger's per-grasp ratios. The grasps must
+// be of one gripper (the same three fingers). Throws std::invalid_argument
+// for a finger with no samples or a factor outside 0.5 … 2.
+void fit_finger_factors(const model::GripperConfig& fitted,
+                        const std::vector<RecordedGrasp>& grasps, int threads, ModulusFit* fit);
+// The same on tables already built from `fitted`.
+void fit_finger_factors(const sensing::SensingTables& tables, const model::GripperConfig& fitted,
+                        const std::vector<RecordedGrasp>& grasps, ModulusFit* fit);
 
 // Reference-free (docs/calibration.md "Without a force sensor"): grasps of
 // an object of known contact stiffness k, each held still in contact. The
@@ -139,13 +158,9 @@ struct CalibratedExperiment {
   // The paper's measure (experiment.hpp), likewise.
   std::vector<experiment::ScoreSums> paper_average, model_average;
   experiment::ScoreSums paper_average_overall, model_average_overall;
-  // One gripper (ExperimentOptions::one_gripper): each finger's force scale
-  // fitted on the calibration grasps after the modulus, Σ F_ref / Σ F̂ over
-  // that finger's samples, and the standard error from its per-grasp
-  // ratios; the rescored experiment's tables carry them.
-  bool per_finger = false;
-  std::array<double, twin::kFingerCount> finger_force_scale{1.0, 1.0, 1.0};
-  std::array<double, twin::kFingerCount> finger_force_scale_stderr{};
+  // One gripper (ExperimentOptions::one_gripper): fit.finger_modulus_factors
+  // are fitted too (fit_finger_factors) and the rescored experiment's
+  // tables carry them.
   double seconds = 0.0;
 };
 CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,

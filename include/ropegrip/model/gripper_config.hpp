@@ -2,6 +2,7 @@
 // models use, loaded from a TOML file or a built-in preset (DESIGN.md §1).
 #pragma once
 
+#include <array>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -18,9 +19,14 @@ struct FingerParams {
   double width_mm = 0.0;
 };
 
+inline constexpr int kFingerCount = 3;  // fingers of the gripper, 120° apart
+
 struct MaterialParams {
   double youngs_modulus_mpa = 0.0;
   double poisson_ratio = 0.0;
+  // Each finger's modulus over youngs_modulus_mpa (printed fingers differ by
+  // a few per cent; `ropegrip calibrate --per-finger` fits them).
+  std::array<double, kFingerCount> finger_modulus_factors{1.0, 1.0, 1.0};
 };
 
 struct MeshParams {

@@ -24,7 +24,7 @@
 
 namespace ropegrip::twin {
 
-inline constexpr int kFingerCount = 3;
+inline constexpr int kFingerCount = model::kFingerCount;
 
 struct GraspCase {
   double diameter_mm = 90.0;

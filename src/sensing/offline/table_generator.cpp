@@ -331,6 +331,12 @@ SensingTables build_sensing_tables(const model::GripperConfig& config,
     t.column_levels[j] = static_cast<std::uint8_t>(k);
     t.column_lever_mm_per_n[j] = sum_ff > 0.0 ? static_cast<float>(sum_fl / sum_ff) : 0.0f;
   }
+  // The tables are the nominal finger's (the config's E); each finger's own
+  // modulus scales its force for the same shape (docs/calibration.md).
+  for (int i = 0; i < kFingerCount; ++i) {
+    t.finger_force_correction[i] = static_cast<float>(
+        config.material.finger_modulus_factors[static_cast<std::size_t>(i)] - 1.0);
+  }
   const TablesCheck check = check_tables(t);
   if (check.status != TablesStatus::kOk) {
     throw std::runtime_error(std::string("sensing table: generated field ") + check.field +
