@@ -357,10 +357,12 @@ double pulley_stderr(const sensing::SensingTables& tables, const std::vector<Rec
 }  // namespace
 
 ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
-                       int threads, sensing::TableOptions table_options, bool fit_pulley_radius) {
+                       int threads, sensing::TableOptions table_options, bool fit_pulley_radius,
+                       bool fit_per_finger) {
   table_options.threads = threads;
   if (grasps.empty()) throw std::invalid_argument("calibration: no grasps given");
   ModulusFit fit;
+  fit.finger_modulus_factors = config.material.finger_modulus_factors;
   model::GripperConfig current = config;
   const double e0 = config.material.youngs_modulus_mpa;
   double factor = 1.0;
@@ -421,6 +423,18 @@ ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<Rec
   fit.pulley_radius_factor = pulley;
   fit.pulley_radius_mm = config.rope.pulley_radius_mm * pulley;
   if (fit_pulley_radius) fit.pulley_radius_factor_stderr = pulley_stderr(tables, grasps, pulley);
+  if (fit_per_finger) {
+    fit_finger_factors(tables, grasps, &fit);
+    // The residuals after every fit: the tables with each finger's factor.
+    sensing::SensingTables corrected = tables;
+    for (int i = 0; i < twin::kFingerCount; ++i) {
+      corrected.finger_force_correction[i] =
+          static_cast<float>(fit.finger_modulus_factors[static_cast<std::size_t>(i)] - 1.0);
+    }
+    const Pass after = estimate_all(corrected, grasps);
+    fit.rms_residual_after_n = std::sqrt(after.sq_residual / static_cast<double>(after.n));
+    fit.mean_rel_after = after.rel / static_cast<double>(after.n);
+  }
   return fit;
 }
 
@@ -783,8 +797,13 @@ std::string calibrated_config_text(const std::string& config_text, const std::st
   return text;
 }
 
-void fit_finger_factors(const sensing::SensingTables& tables, const model::GripperConfig& fitted,
+void fit_finger_factors(const sensing::SensingTables& tables,
                         const std::vector<RecordedGrasp>& grasps, ModulusFit* fit) {
+  if (grasps.size() < 2) {
+    throw std::invalid_argument(
+        "per-finger calibration: " + std::to_string(grasps.size()) +
+        " grasp given, expected at least two (one gives no standard error of a finger's factor)");
+  }
   std::array<double, twin::kFingerCount> sum_ref{}, sum_est{};
   std::array<std::vector<double>, twin::kFingerCount> ratios;
   for (const RecordedGrasp& g : grasps) {
@@ -811,7 +830,8 @@ void fit_finger_factors(const sensing::SensingTables& tables, const model::Gripp
       throw std::invalid_argument("per-finger calibration: finger " + std::to_string(f + 1) +
                                   " has no samples in contact with a reference force");
     }
-    const double base = fitted.material.finger_modulus_factors[f];
+    // The factor the tables already read this finger with.
+    const double base = 1.0 + static_cast<double>(tables.finger_force_correction[f]);
     const double factor = base * sum_ref[f] / sum_est[f];
     if (!(factor >= 0.5 && factor <= 2.0)) {
       throw std::invalid_argument("per-finger calibration: finger " + std::to_string(f + 1) +
@@ -823,13 +843,6 @@ void fit_finger_factors(const sensing::SensingTables& tables, const model::Gripp
     fit->finger_modulus_factors_stderr[f] = base * mean_stderr(ratios[f]);
   }
   fit->per_finger_fitted = true;
-}
-
-void fit_finger_factors(const model::GripperConfig& fitted,
-                        const std::vector<RecordedGrasp>& grasps, int threads, ModulusFit* fit) {
-  sensing::TableOptions options;
-  options.threads = threads;
-  fit_finger_factors(sensing::build_sensing_tables(fitted, options), fitted, grasps, fit);
 }
 
 CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
@@ -866,22 +879,16 @@ CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,
           "calibration grasp D" + std::to_string(d) + " node " + std::to_string(node)));
     }
   }
-  out.fit = fit_modulus(twin_config, grasps, o.threads, {}, o.calibrate_pulley_radius);
+  // One gripper: each finger's own modulus too (the grasps share its fingers).
+  out.fit =
+      fit_modulus(twin_config, grasps, o.threads, {}, o.calibrate_pulley_radius, o.one_gripper);
   model::GripperConfig calibrated = twin_config;
   calibrated.material.youngs_modulus_mpa = out.fit.modulus_mpa;
   calibrated.rope.pulley_radius_mm = out.fit.pulley_radius_mm;
   sensing::TableOptions options;
   options.threads = o.threads;
-  sensing::SensingTables tables = sensing::build_sensing_tables(calibrated, options);
-  if (o.one_gripper) {
-    // The same fingers in every grasp: each one's own modulus, on top of the
-    // gripper's (the tables carry them as the generator would).
-    fit_finger_factors(tables, calibrated, grasps, &out.fit);
-    for (int i = 0; i < twin::kFingerCount; ++i) {
-      tables.finger_force_correction[i] =
-          static_cast<float>(out.fit.finger_modulus_factors[static_cast<std::size_t>(i)] - 1.0);
-    }
-  }
+  calibrated.material.finger_modulus_factors = out.fit.finger_modulus_factors;
+  const sensing::SensingTables tables = sensing::build_sensing_tables(calibrated, options);
   for (const experiment::CaseResult& c : uncalibrated.cases) {
     const experiment::GraspEstimates est = experiment::estimate_grasp(tables, c.run);
     experiment::ScoreSums paper, model, paper_average, model_average;

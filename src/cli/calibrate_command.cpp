@@ -29,13 +29,8 @@ int run_calibrate(const CalibrateOptions& o) {
       fit = calibration::fit_modulus_known_stiffness(config, grasps, o.object_stiffness_n_per_mm,
                                                      o.threads);
     } else {
-      fit = calibration::fit_modulus(config, grasps, o.threads, {}, o.fit_pulley_radius);
-      if (o.per_finger) {
-        model::GripperConfig fitted = config;
-        fitted.material.youngs_modulus_mpa = fit.modulus_mpa;
-        fitted.rope.pulley_radius_mm = fit.pulley_radius_mm;
-        calibration::fit_finger_factors(fitted, grasps, o.threads, &fit);
-      }
+      fit = calibration::fit_modulus(config, grasps, o.threads, {}, o.fit_pulley_radius,
+                                     o.per_finger);
     }
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());

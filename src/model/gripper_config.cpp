@@ -87,17 +87,20 @@ class TableReader {
     if (a == nullptr || a->size() != count) fail_at(n, key, show(n), expected);
     std::vector<double> out;
     for (const toml::node& e : *a) {
+      // Which element is wrong, counted from 1 (finger 1, 2, 3).
+      const std::string which =
+          expected + " (element " + std::to_string(out.size() + 1) + " is " + show(e) + ")";
       double v = 0.0;
       if (const auto* f = e.as_floating_point()) {
         v = f->get();
       } else if (const auto* i = e.as_integer()) {
         v = static_cast<double>(i->get());
       } else {
-        fail_at(n, key, show(n), expected);
+        fail_at(n, key, show(n), which);
       }
       const bool low = r.min_open ? v > r.min : v >= r.min;
       const bool high = r.max_open ? v < r.max : v <= r.max;
-      if (!std::isfinite(v) || !low || !high) fail_at(n, key, show(n), expected);
+      if (!std::isfinite(v) || !low || !high) fail_at(n, key, show(n), which);
       out.push_back(v);
     }
     return out;

@@ -225,9 +225,13 @@ TEST(Cli, CalibrateFitsTheModulusFromSimulatedLogsAndWritesACheckedConfig) {
     const double hidden = sims[0]["fingers"][f]["hidden"]["modulus_mpa"].get<double>();
     EXPECT_EQ(hidden, sims[1]["fingers"][f]["hidden"]["modulus_mpa"].get<double>());
     EXPECT_NEAR(fitted["finger_modulus_factors"][f].get<double>(),
-                hidden / fitted["modulus_mpa"].get<double>(), 0.015)
+                hidden / fitted["modulus_mpa"].get<double>(), 0.008)
         << "finger " << f + 1;
   }
+  // The twin's finger 2 is 1.6 % stiffer than 1 and 3: the fit resolves it.
+  EXPECT_GT(fitted["finger_modulus_factors"][1].get<double>() -
+                fitted["finger_modulus_factors"][0].get<double>(),
+            0.01);
   EXPECT_EQ(run("config --check " + per_finger_toml).status, 0);
   std::ifstream pf_in(per_finger_toml);
   std::stringstream pf_text;
@@ -236,6 +240,22 @@ TEST(Cli, CalibrateFitsTheModulusFromSimulatedLogsAndWritesACheckedConfig) {
             std::string::npos);
   EXPECT_EQ(run("calibrate" + one_gripper + " --per-finger --object-stiffness-n-per-mm 2").status,
             2);
+  // From the calibrated config the same logs change nothing: the fit starts
+  // from the factors its tables already carry.
+  const CliRun again =
+      run("calibrate" + one_gripper + " --per-finger --json --config " + per_finger_toml);
+  ASSERT_EQ(again.status, 0) << again.err;
+  const auto refit = nlohmann::json::parse(again.out);
+  for (size_t f = 0; f < 3; ++f) {
+    EXPECT_NEAR(refit["finger_modulus_factors"][f].get<double>(),
+                fitted["finger_modulus_factors"][f].get<double>(), 1e-3)
+        << "finger " << f + 1;
+  }
+  // One log gives no standard error: refused, named.
+  const CliRun one =
+      run("calibrate " + one_gripper.substr(1, one_gripper.find(' ', 1) - 1) + " --per-finger");
+  EXPECT_EQ(one.status, 2);
+  EXPECT_NE(one.err.find("expected at least two"), std::string::npos) << one.err;
 
   // With the pulley radius: both keys rewritten, and said so.
   const std::string both = ::testing::TempDir() + "/calibrated_pulley.toml";

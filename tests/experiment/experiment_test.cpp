@@ -131,21 +131,23 @@ TEST(Experiment, ScoresPoolCasesByTheirSamples) {
   EXPECT_DOUBLE_EQ(s.max_error_n, 0.3);
 }
 
-// Synthetic: finger 1 reads 10 % high, finger 2 10 % low, finger 3 right,
-// and finger 3 is out of contact at the first scored tick.
+// Synthetic: the model method's finger 1 reads 10 % high, finger 2 10 % low,
+// finger 3 right, and finger 3 is out of contact at tick 2; the paper
+// method reads 20 % high on every finger. Tick 0 is under 5 % of the mean's
+// peak and not scored.
 TEST(Experiment, ThePapersMeasureScoresTheThreeFingersMean) {
   twin::GraspRun run;
   GraspEstimates estimates;
-  const double forces[] = {0.2, 1.0, 2.0, 4.0};  // 0.2 N: under 5 % of the mean's peak
-  for (size_t k = 0; k < 4; ++k) {
+  const double forces[] = {0.1, 0.4, 1.0, 2.0, 4.0};
+  for (size_t k = 0; k < 5; ++k) {
     twin::TwinSample s;
     std::array<EstimateSample, twin::kFingerCount> row;
     for (size_t i = 0; i < 3; ++i) {
-      s.fingers[i].true_force_n = forces[k] * (k == 0 ? 2.0 : 1.0);
-      row[i].contact = !(i == 2 && k == 1);
+      s.fingers[i].true_force_n = forces[k];
+      row[i].contact = !(i == 2 && k == 2);
       const double scale = i == 0 ? 1.1 : (i == 1 ? 0.9 : 1.0);
       row[i].model.force_n = static_cast<float>(forces[k] * scale);
-      row[i].paper.force_n = static_cast<float>(forces[k]);
+      row[i].paper.force_n = static_cast<float>(forces[k] * 1.2);
     }
     run.samples.push_back(s);
     estimates.push_back(row);
@@ -153,16 +155,16 @@ TEST(Experiment, ThePapersMeasureScoresTheThreeFingersMean) {
   ScoreSums paper, model, paper_average, model_average;
   score_grasp(tables(), run, estimates, &paper, &model, &paper_average, &model_average);
   const MethodScore m = model_average.score();
-  // Ticks 1–3 pass 5 % of the mean's 4 N peak; tick 0's mean is 0.4 N (10 %)
-  // but its estimates are half the truth.
-  ASSERT_EQ(m.samples, 4);
-  // Tick 0: mean estimate 0.2 against 0.4; tick 1: finger 3 reads 0, so
-  // (1.1 + 0.9 + 0) / 3 against 1; ticks 2–3: the ±10 % cancel.
-  EXPECT_NEAR(m.mean_rel_error, (0.5 + 1.0 / 3.0 + 0.0 + 0.0) / 4.0, 1e-6);
+  ASSERT_EQ(m.samples, 4);  // 0.1 N is under 5 % of 4 N
+  // Tick 2: (1.1 + 0.9 + 0) / 3 against 1; the others: the ±10 % cancel.
+  EXPECT_NEAR(m.mean_rel_error, (1.0 / 3.0) / 4.0, 1e-6);
   EXPECT_NEAR(m.max_error_n, 1.0 / 3.0, 1e-6);
   EXPECT_EQ(m.node_hit_rate, 0.0);
-  EXPECT_NEAR(paper_average.score().mean_rel_error, (0.5 + 1.0 / 3.0) / 4.0, 1e-6);
-  // Per finger the same ticks err by 10 % on two fingers out of three.
+  // The paper method: 20 % everywhere but tick 2, (1.2 + 1.2 + 0) / 3 = 0.8.
+  const MethodScore p = paper_average.score();
+  ASSERT_EQ(p.samples, 4);
+  EXPECT_NEAR(p.mean_rel_error, (0.2 + 0.2 + 0.2 + 0.2) / 4.0, 1e-6);
+  // Per finger the model method's ±10 % do not cancel.
   EXPECT_GT(model.score().mean_rel_error, 0.06);
 }
 

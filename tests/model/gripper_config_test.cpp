@@ -133,6 +133,14 @@ TEST(GripperConfig, EachFingersModulusFactorIsReadAndChecked) {
     EXPECT_NE(e.find("material.finger_modulus_factors = "), std::string::npos) << e;
     EXPECT_NE(e.find(expected), std::string::npos) << e;
   }
+  const std::string second =
+      error_of(with_line("finger_modulus_factors", "finger_modulus_factors = [1.0, 0.4, 1.0]"));
+  EXPECT_NE(second.find("(element 2 is 0.4"), std::string::npos) << second;
+  // A factor other than 1 survives the TOML round trip.
+  GripperConfig round = c;
+  round.material.finger_modulus_factors = {0.9871, 1.0122, 1.0007};
+  EXPECT_EQ(parse_gripper_config(to_toml(round), "again.toml").material.finger_modulus_factors,
+            round.material.finger_modulus_factors);
   EXPECT_NE(error_of(with_line("finger_modulus_factors", ""))
                 .find("missing key material.finger_modulus_factors"),
             std::string::npos);

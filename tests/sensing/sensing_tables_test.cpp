@@ -157,7 +157,14 @@ TEST(SensingTables, TheConfigsFingerModuliBecomeTheForceCorrections) {
   EXPECT_FLOAT_EQ(t.finger_force_correction[0], -0.02f);
   EXPECT_EQ(t.finger_force_correction[1], 0.0f);
   EXPECT_FLOAT_EQ(t.finger_force_correction[2], 0.03f);
-  EXPECT_EQ(paper_tables().finger_force_correction[0], 0.0f);
+  // The responses stay the nominal finger's: the factors are in the
+  // correction alone.
+  c.material.finger_modulus_factors = {1.0, 1.0, 1.0};
+  SensingTables nominal = build_sensing_tables(c, o);
+  EXPECT_EQ(nominal.finger_force_correction[0], 0.0f);
+  for (int i = 0; i < kFingerCount; ++i)
+    nominal.finger_force_correction[i] = t.finger_force_correction[i];
+  EXPECT_EQ(tables_blob(nominal), tables_blob(t));
 }
 
 TEST(SensingTables, HeaderCarriesTheSameBytes) {

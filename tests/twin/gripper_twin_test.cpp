@@ -182,12 +182,29 @@ TEST(GripperTwin, AGripperSeedKeepsTheSameFingersAcrossCases) {
   const GripperTwin nominal(factored, g);
   EXPECT_DOUBLE_EQ(nominal.truth(0).modulus_mpa, 1.1 * c.material.youngs_modulus_mpa);
   EXPECT_DOUBLE_EQ(nominal.truth(2).modulus_mpa, 0.95 * c.material.youngs_modulus_mpa);
-  // Without a gripper seed the departures follow the case's seed.
+  // Without a gripper seed the departures follow the case's seed, drawn as
+  // before gripper seeds existed (seed 3's moduli then, to 1e-9 for libm).
   GraspCase plain;
   plain.diameter_mm = 90.0;
   plain.contact_node = 13;
   plain.seed = 3;
-  EXPECT_EQ(GripperTwin(c, plain).truth(1).modulus_mpa, own.truth(1).modulus_mpa);
+  const GripperTwin again(c, plain);
+  EXPECT_NEAR(again.truth(0).modulus_mpa, 34.551263901331637, 1e-9);
+  EXPECT_NEAR(again.truth(1).modulus_mpa, 35.306117744916733, 1e-9);
+  EXPECT_NEAR(again.truth(2).modulus_mpa, 34.859327510596366, 1e-9);
+  // The noise follows the case's seed: the same gripper under seeds 3 and 4
+  // reads other codes at rest.
+  GraspCase a = plain, b = plain;
+  a.gripper_seed = b.gripper_seed = 77;
+  b.seed = 4;
+  GripperTwin ta(c, a), tb(c, b);
+  int differ = 0;
+  for (int k = 0; k < 50; ++k) {
+    const std::uint32_t ca = ta.step(0.001 * k, 0).fingers[0].adc_code;
+    const std::uint32_t cb = tb.step(0.001 * k, 0).fingers[0].adc_code;
+    differ += ca != cb ? 1 : 0;
+  }
+  EXPECT_GT(differ, 5);
 }
 
 TEST(GripperTwin, ACompliantObjectGivesWayFOverKInSeriesWithTheFinger) {

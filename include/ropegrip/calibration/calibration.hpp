@@ -66,7 +66,7 @@ struct ModulusFit {
   double object_diameter_mm = 0.0;  // > 0: the known-diameter fit, rigid objects of this size
   // Each finger's own modulus (fit_finger_factors: one gripper's grasps):
   // material.finger_modulus_factors for the calibrated config, and their
-  // standard errors. Else the config's, unfitted.
+  // standard errors. Else fit_modulus leaves the config's, unfitted.
   bool per_finger_fitted = false;
   std::array<double, twin::kFingerCount> finger_modulus_factors{1.0, 1.0, 1.0};
   std::array<double, twin::kFingerCount> finger_modulus_factors_stderr{};
@@ -84,21 +84,23 @@ struct ModulusFit {
 // through b (sensing::with_pulley_radius_factor). A wrong r puts the rope's
 // levels at the wrong turns, hence the contact in the wrong place and a
 // force error that no single scale removes.
+// With `fit_per_finger` (grasps of one gripper), each finger's own modulus
+// after that (fit_finger_factors, on the fit's last tables), and the
+// residuals "after" are those with the fingers' factors.
 ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<RecordedGrasp>& grasps,
                        int threads = 2, sensing::TableOptions table_options = {},
-                       bool fit_pulley_radius = false);
+                       bool fit_pulley_radius = false, bool fit_per_finger = false);
 
 // After the modulus (docs/calibration.md "One gripper, finger by finger"):
-// with the tables of `fitted` (the config at the fitted modulus and pulley
-// radius), each finger's Σ F_ref / Σ F̂ over all the grasps, the fit's sample
-// rule; fit->finger_modulus_factors become fitted's factors times these,
-// with the standard error of each finger's per-grasp ratios. The grasps must
-// be of one gripper (the same three fingers). Throws std::invalid_argument
-// for a finger with no samples or a factor outside 0.5 … 2.
-void fit_finger_factors(const model::GripperConfig& fitted,
-                        const std::vector<RecordedGrasp>& grasps, int threads, ModulusFit* fit);
-// The same on tables already built from `fitted`.
-void fit_finger_factors(const sensing::SensingTables& tables, const model::GripperConfig& fitted,
+// with `tables` (built at the fitted modulus and pulley radius; their force
+// corrections are the factors the fit starts from), each finger's
+// Σ F_ref / Σ F̂ over all the grasps, the fit's sample rule;
+// fit->finger_modulus_factors become the starting factors times these, with
+// the standard error of each finger's per-grasp ratios. The grasps must be
+// of one gripper (the same three fingers), at least two. Throws
+// std::invalid_argument for fewer grasps, a finger with no samples or a
+// factor outside 0.5 … 2.
+void fit_finger_factors(const sensing::SensingTables& tables,
                         const std::vector<RecordedGrasp>& grasps, ModulusFit* fit);
 
 // Reference-free (docs/calibration.md "Without a force sensor"): grasps of

@@ -44,6 +44,10 @@ model::GripperConfig nominal_config(const model::GripperConfig& config, int elem
   c.twin.sensor_offset_spread_counts = 0.0;
   c.twin.reference_noise_n = 0.0;
   c.sensor.noise_lsb = 0.0;
+  // The nominal finger at the config's E: each finger's own modulus is the
+  // tables' force correction, not in their responses (else finger 1's
+  // factor would be counted twice, and the others' against it).
+  c.material.finger_modulus_factors = {1.0, 1.0, 1.0};
   if (elements_per_segment > 0) c.twin.elements_per_segment = elements_per_segment;
   return c;
 }

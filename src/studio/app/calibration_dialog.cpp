@@ -76,6 +76,11 @@ CalibrationDialog::CalibrationDialog(QWidget* parent) : QDialog(parent) {
       QStringLiteral("Needs the reference force; poorly determined with few grasps (about 2 % "
                      "with six): leave it off if the radius is known."));
   form->addRow(QStringLiteral("Pulley radius"), pulley_check_);
+  per_finger_check_ = new QCheckBox(QStringLiteral("also fit each finger's own modulus"));
+  per_finger_check_->setToolTip(
+      QStringLiteral("Needs the reference force and recordings of one gripper (printed fingers "
+                     "differ by a few per cent): material.finger_modulus_factors."));
+  form->addRow(QStringLiteral("Per finger"), per_finger_check_);
   v->addLayout(form);
   connect(mode_combo_, &QComboBox::currentIndexChanged, this, [this] { update_controls(); });
 
@@ -141,6 +146,10 @@ void CalibrationDialog::set_fit_pulley_radius(bool on) {
   pulley_check_->setChecked(on);
 }
 
+void CalibrationDialog::set_fit_per_finger(bool on) {
+  per_finger_check_->setChecked(on);
+}
+
 QString CalibrationDialog::result_text() const {
   return result_->toPlainText();
 }
@@ -159,6 +168,7 @@ bool CalibrationDialog::start_fit(QString* why) {
   const double k = stiffness_spin_->value();
   const double diameter_mm = diameter_spin_->value();
   const bool pulley = !known && !pipe && pulley_check_->isChecked();
+  const bool per_finger = !known && !pipe && per_finger_check_->isChecked();
   fit_.reset();
   saved_path_.clear();
   result_->setPlainText(QStringLiteral("fitting %1 grasps (the tables are built a few times: "
@@ -166,49 +176,51 @@ bool CalibrationDialog::start_fit(QString* why) {
                             .arg(paths.size()));
   std::vector<std::string> files;
   for (const QString& p : paths) files.push_back(p.toStdString());
-  worker_ = QThread::create([this, files, config_path, known, pipe, k, diameter_mm, pulley] {
-    bool ok = false;
-    QString message, text, source;
-    calibration::ModulusFit fit;
-    try {
-      std::string config_text;
-      model::GripperConfig config;
-      if (config_path.isEmpty()) {
-        config_text = std::string(model::preset_text("paper"));
-        config = model::load_preset("paper");
-      } else {
-        std::ifstream in(config_path.toStdString());
-        if (!in) throw std::invalid_argument(config_path.toStdString() + ": cannot read the file");
-        std::ostringstream buffer;
-        buffer << in.rdbuf();
-        config_text = buffer.str();
-        config = model::parse_gripper_config(config_text, config_path.toStdString());
-      }
-      std::vector<calibration::RecordedGrasp> grasps;
-      for (const std::string& f : files) {
-        grasps.push_back(calibration::read_grasp_csv(f, known || pipe
-                                                            ? calibration::Reference::kOptional
-                                                            : calibration::Reference::kRequired));
-      }
-      if (pipe) {
-        fit = calibration::fit_pulley_known_diameter(config, grasps, diameter_mm);
-      } else if (known) {
-        fit = calibration::fit_modulus_known_stiffness(config, grasps, k);
-      } else {
-        fit = calibration::fit_modulus(config, grasps, 2, {}, pulley);
-      }
-      message = QString::fromStdString(calibration::describe_fit(fit, config, grasps.size()));
-      text = QString::fromStdString(config_text);
-      source = QString::fromStdString(config.source);
-      ok = true;
-    } catch (const std::exception& e) {
-      message = QString::fromStdString(e.what());
-    }
-    QMetaObject::invokeMethod(
-        this,
-        [this, ok, message, fit, text, source] { on_fit_done(ok, message, fit, text, source); },
-        Qt::QueuedConnection);
-  });
+  worker_ =
+      QThread::create([this, files, config_path, known, pipe, k, diameter_mm, pulley, per_finger] {
+        bool ok = false;
+        QString message, text, source;
+        calibration::ModulusFit fit;
+        try {
+          std::string config_text;
+          model::GripperConfig config;
+          if (config_path.isEmpty()) {
+            config_text = std::string(model::preset_text("paper"));
+            config = model::load_preset("paper");
+          } else {
+            std::ifstream in(config_path.toStdString());
+            if (!in)
+              throw std::invalid_argument(config_path.toStdString() + ": cannot read the file");
+            std::ostringstream buffer;
+            buffer << in.rdbuf();
+            config_text = buffer.str();
+            config = model::parse_gripper_config(config_text, config_path.toStdString());
+          }
+          std::vector<calibration::RecordedGrasp> grasps;
+          for (const std::string& f : files) {
+            grasps.push_back(
+                calibration::read_grasp_csv(f, known || pipe ? calibration::Reference::kOptional
+                                                             : calibration::Reference::kRequired));
+          }
+          if (pipe) {
+            fit = calibration::fit_pulley_known_diameter(config, grasps, diameter_mm);
+          } else if (known) {
+            fit = calibration::fit_modulus_known_stiffness(config, grasps, k);
+          } else {
+            fit = calibration::fit_modulus(config, grasps, 2, {}, pulley, per_finger);
+          }
+          message = QString::fromStdString(calibration::describe_fit(fit, config, grasps.size()));
+          text = QString::fromStdString(config_text);
+          source = QString::fromStdString(config.source);
+          ok = true;
+        } catch (const std::exception& e) {
+          message = QString::fromStdString(e.what());
+        }
+        QMetaObject::invokeMethod(
+            this,
+            [this, ok, message, fit, text, source] { on_fit_done(ok, message, fit, text, source); },
+            Qt::QueuedConnection);
+      });
   connect(worker_, &QThread::finished, worker_, &QObject::deleteLater);
   worker_->start();
   update_controls();
@@ -267,6 +279,7 @@ void CalibrationDialog::update_controls() {
   stiffness_spin_->setEnabled(mode == static_cast<int>(Mode::kKnownStiffness));
   diameter_spin_->setEnabled(mode == static_cast<int>(Mode::kKnownDiameter));
   pulley_check_->setEnabled(mode == static_cast<int>(Mode::kReferenceForce));
+  per_finger_check_->setEnabled(mode == static_cast<int>(Mode::kReferenceForce));
 }
 
 }  // namespace ropegrip::studio::app

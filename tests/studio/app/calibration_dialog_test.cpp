@@ -131,6 +131,25 @@ TEST(CalibrationDialog, FitsStudioRecordingsSavesTheConfigAndHandsItToTheUpload)
   ASSERT_TRUE(d.save_config(both, &why)) << why.toStdString();
   EXPECT_NEAR(ropegrip::model::load_gripper_config(both.toStdString()).rope.pulley_radius_mm,
               d.fit()->pulley_radius_mm, 1e-4);
+
+  // And each finger (the twin's recordings above are of different grippers,
+  // so the factors are only near 1 here: the path is what is checked).
+  d.set_fit_pulley_radius(false);
+  d.set_fit_per_finger(true);
+  ASSERT_TRUE(d.start_fit(&why)) << why.toStdString();
+  ASSERT_TRUE(done.wait(300000));
+  ASSERT_TRUE(done.at(2).at(0).toBool()) << done.at(2).at(1).toString().toStdString();
+  ASSERT_TRUE(d.fit()->per_finger_fitted);
+  EXPECT_TRUE(d.result_text().contains(QStringLiteral("each finger's modulus over it")))
+      << d.result_text().toStdString();
+  const QString per_finger = temp_path(QStringLiteral("calibrated_per_finger.toml"));
+  ASSERT_TRUE(d.save_config(per_finger, &why)) << why.toStdString();
+  const auto factors = ropegrip::model::load_gripper_config(per_finger.toStdString())
+                           .material.finger_modulus_factors;
+  for (std::size_t f = 0; f < 3; ++f) {
+    EXPECT_NEAR(factors[f], d.fit()->finger_modulus_factors[f], 1e-4) << f;
+    EXPECT_NEAR(factors[f], 1.0, 0.1) << f;
+  }
 }
 
 TEST(CalibrationDialog, NamesWhatIsMissingOrWrongAndKeepsNoFit) {
@@ -161,17 +180,18 @@ TEST(CalibrationDialog, NamesWhatIsMissingOrWrongAndKeepsNoFit) {
   EXPECT_TRUE(d.result_text().startsWith(QStringLiteral("calibration failed: ")));
   EXPECT_FALSE(d.fit().has_value());
   // The known-stiffness mode on the same file: still named, no crash; the
-  // pulley radius needs a reference force, so it is not offered there.
+  // pulley radius and the per-finger fit need a reference force, so they
+  // are not offered there.
   d.set_mode(CalibrationDialog::Mode::kKnownStiffness, 2.0);
   const auto boxes = d.findChildren<QCheckBox*>();
-  ASSERT_EQ(boxes.size(), 1);
-  EXPECT_FALSE(boxes.front()->isEnabled());
+  ASSERT_EQ(boxes.size(), 2);
+  for (const QCheckBox* box : boxes) EXPECT_FALSE(box->isEnabled()) << box->text().toStdString();
   ASSERT_TRUE(d.start_fit(&why));
   ASSERT_TRUE(done.wait(30000));
   EXPECT_FALSE(done.at(1).at(0).toBool());
   // The known-diameter mode too; only its own input is enabled.
   d.set_mode(CalibrationDialog::Mode::kKnownDiameter, 90.0);
-  EXPECT_FALSE(boxes.front()->isEnabled());
+  for (const QCheckBox* box : boxes) EXPECT_FALSE(box->isEnabled()) << box->text().toStdString();
   const auto spins = d.findChildren<QDoubleSpinBox*>();
   ASSERT_EQ(spins.size(), 2);
   EXPECT_NE(spins[0]->isEnabled(), spins[1]->isEnabled());

@@ -42,6 +42,9 @@ class CalibrationDialog : public QDialog {
   // With a reference force: also fit the rope's effective pulley radius
   // (docs/calibration.md "The pulley radius").
   void set_fit_pulley_radius(bool on);
+  // With a reference force: also each finger's own modulus (recordings of
+  // one gripper; docs/calibration.md "One gripper, finger by finger").
+  void set_fit_per_finger(bool on);
   // Starts the fit (false and a reason if one is running or the input is
   // incomplete); fitFinished says how it ended.
   bool start_fit(QString* why = nullptr);
@@ -68,6 +71,7 @@ class CalibrationDialog : public QDialog {
   QDoubleSpinBox* stiffness_spin_ = nullptr;
   QDoubleSpinBox* diameter_spin_ = nullptr;
   QCheckBox* pulley_check_ = nullptr;
+  QCheckBox* per_finger_check_ = nullptr;
   QPushButton* fit_button_ = nullptr;
   QPushButton* save_button_ = nullptr;
   QPushButton* upload_button_ = nullptr;
