@@ -829,7 +829,7 @@ void FingerSensing::estimate_model(const SensingTables& t) {
     }
     force = total > 0.0f ? force / total : 0.0f;
   }
-  e.force_n = force * (1.0f + t.finger_force_correction[finger_index_]);
+  e.force_n = force;
   e.position_s_mm = position;
   e.first_contact_s_mm = first_contact_s_mm_;
   model_node_ = static_cast<std::uint8_t>(nearest_node(t, e.position_s_mm, model_node_));
@@ -852,6 +852,11 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
                                                static_cast<float>(t.node_count - 1)
                                          : 10.0f;
   inv_spacing_mm = 1.0f / spacing;
+  force_corrected = false;
+  for (int i = 0; i < kFingerCount; ++i) {
+    force_scale[i] = 1.0f + t.finger_force_correction[i];
+    force_corrected = force_corrected || t.finger_force_correction[i] != 0.0f;
+  }
   for (int i = 0; i < kMaxContactNodes; ++i) {
     const PaperNode& n = t.nodes[i];
     const bool used = i < t.node_count && n.rope_mm_per_n != 0.0f;
@@ -930,9 +935,7 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, flo
   }
   const PaperNode& n = t.nodes[paper_node_];
   const float force = rope_mm * d.n_per_rope_mm[paper_node_];
-  e.force_n = force > 0.0f ? force * d.k_tip_n_per_n[paper_node_] *
-                                 (1.0f + t.finger_force_correction[finger_index_])
-                           : 0.0f;
+  e.force_n = force > 0.0f ? force * d.k_tip_n_per_n[paper_node_] : 0.0f;
   e.position_s_mm = n.s_mm;
   e.first_contact_s_mm = n.s_mm;
   e.node_id = n.node_id;
@@ -1011,6 +1014,12 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   }
   estimate_model(t);
   estimate_paper(t, derived, angle);
+  if (derived.force_corrected) {
+    // This finger's own modulus (a per-finger calibration), both methods.
+    const float scale = derived.force_scale[finger_index_];
+    out_.model.force_n *= scale;
+    out_.paper.force_n *= scale;
+  }
   // Release: the smoothed signal is back near the baseline.
   if (smoothed_ < 0.5f * t.detect_threshold_counts && drive.moving()) {
     if (++inside_ >= t.detect_consecutive) {

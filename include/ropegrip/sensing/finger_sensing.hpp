@@ -138,6 +138,10 @@ class FingerSensing {
     float inv_spacing_mm = 0.0f;                 // 1 / the paper's node spacing
     float n_per_rope_mm[kMaxContactNodes] = {};  // 1 / c_L
     float k_tip_n_per_n[kMaxContactNodes] = {};  // k_i9 · |tip displacement per newton|
+    // 1 + tables.finger_force_correction[i], and whether any is not 1 (the
+    // product is skipped for uncalibrated tables).
+    float force_scale[kFingerCount] = {};
+    bool force_corrected = false;
     void prepare(const SensingTables& t);
   };
   const FingerReadout& update(const SensingTables& tables, const Derived& derived,
