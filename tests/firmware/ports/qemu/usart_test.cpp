@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include <utility>
+
 namespace ropegrip::firmware::qemu {
 namespace {
 
@@ -18,6 +20,13 @@ TEST(QemuUsart, EnableSets8N1WithTheReceiveInterrupt) {
   EXPECT_EQ(regs.CR1 & usart::kCr1TxeIe, 0u);  // QEMU never raises TXE: no interrupt for it
   EXPECT_EQ(regs.CR2, 0u);
   EXPECT_EQ(regs.CR3, 0u);
+  // The divisor at QEMU's fixed 24 MHz: round(f / baud), down to f / 16.
+  for (const auto& [baud, brr] : {std::pair{9'600u, 2500u}, {1'500'000u, 16u}, {921'600u, 26u}}) {
+    UsartRegs r{};
+    QemuUsart u(r);
+    ASSERT_TRUE(u.enable(24'000'000, baud)) << baud;
+    EXPECT_EQ(r.BRR, brr) << baud;
+  }
 }
 
 TEST(QemuUsart, AnUnreachableRateLeavesTheUartOff) {
