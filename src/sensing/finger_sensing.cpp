@@ -513,7 +513,15 @@ bool FingerSensing::step_object_fit(const SensingTables& t, bool drive_moving) {
   }
   fit_object_pair(t, object_pair_, levels_seen_, level_angle_, &object_best_sse_, &object_best_);
   if (++object_pair_ + 1 >= t.column_count) {
-    if (object_best_.levels > 0) out_.object = object_best_;
+    if (object_best_.levels > 0) {
+      out_.object = object_best_;
+      // The fit is in the nominal finger's newtons; this finger's are
+      // 1 + c_i of them, so its give per newton is 1 / (1 + c_i) of the fit's
+      // (once a sweep; exact for uncalibrated tables).
+      const float scale = 1.0f + t.finger_force_correction[finger_index_];
+      out_.object.compliance_mm_per_n /= scale;
+      out_.object.sigma_mm_per_n /= scale;
+    }
     object_swept_levels_ = object_sweep_levels_;
     object_pair_ = -1;
   }

@@ -467,9 +467,14 @@ TEST(GripperSensing, OneFitAnUpdateAndEveryFingerUpdatedOnceATick) {
 }
 
 // A per-finger calibration's scales (1 + tables.finger_force_correction)
-// multiply each finger's force, both methods, and change nothing else.
+// multiply each finger's force, both methods, divide its object's give per
+// newton, and change nothing else.
 TEST(GripperSensing, EachFingersForceScaleMultipliesItsForcesOnly) {
-  const SensingTables plain = synthetic_tables();
+  SensingTables plain = synthetic_tables();
+  for (int j = 0; j < plain.column_count; ++j) {  // levers, so that the object fit runs
+    plain.column_lever_mm[j] = 60.0f;
+    plain.column_lever_mm_per_n[j] = 0.5f;
+  }
   SensingTables scaled = plain;
   const float correction[kFingerCount] = {0.0f, 0.25f, -0.2f};
   float scale[kFingerCount];
@@ -505,6 +510,15 @@ TEST(GripperSensing, EachFingersForceScaleMultipliesItsForcesOnly) {
     in_contact += a.finger(1).contact && a.finger(1).model.force_n > 0.0f ? 1 : 0;
   }
   EXPECT_GT(in_contact, 500);
+  // The object's give per newton is per this finger's newtons.
+  for (int i = 0; i < kFingerCount; ++i) {
+    ASSERT_GT(a.finger(i).object.levels, 0) << i;
+    EXPECT_EQ(b.finger(i).object.levels, a.finger(i).object.levels) << i;
+    EXPECT_EQ(b.finger(i).object.compliance_mm_per_n,
+              a.finger(i).object.compliance_mm_per_n / scale[i])
+        << i;
+    EXPECT_EQ(b.finger(i).object.sigma_mm_per_n, a.finger(i).object.sigma_mm_per_n / scale[i]) << i;
+  }
 }
 
 }  // namespace
