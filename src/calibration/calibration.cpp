@@ -239,7 +239,10 @@ struct Pass {
   double sum_rf = 0.0, sum_ff = 0.0, sum_rr = 0.0;
   double sq_residual = 0.0, rel = 0.0;
   long n = 0;
-  std::vector<double> finger_factors;
+  std::vector<double> finger_factors;  // Σ F_ref / Σ F̂ per grasp and finger
+  // Per finger over all grasps, and its per-grasp ratios (fit_finger_factors).
+  std::array<double, twin::kFingerCount> finger_sum_r{}, finger_sum_f{};
+  std::array<std::vector<double>, twin::kFingerCount> finger_ratios;
 };
 
 // Standard error of the mean of per-finger factors (0 for fewer than two).
@@ -281,10 +284,43 @@ Pass estimate_all(const sensing::SensingTables& tables, const std::vector<Record
       p.sum_ff += ff;
       p.sum_r += r_sum;
       p.sum_f += f_sum;
-      if (f_sum > 0.0) p.finger_factors.push_back(r_sum / f_sum);
+      p.finger_sum_r[f] += r_sum;
+      p.finger_sum_f[f] += f_sum;
+      if (f_sum > 0.0) {
+        p.finger_factors.push_back(r_sum / f_sum);
+        p.finger_ratios[f].push_back(r_sum / f_sum);
+      }
     }
   }
   return p;
+}
+
+// fit_finger_factors on a pass already estimated with `tables`.
+void finger_factors_from(const Pass& pass, const sensing::SensingTables& tables, std::size_t grasps,
+                         ModulusFit* fit) {
+  if (grasps < 2) {
+    throw std::invalid_argument(
+        "per-finger calibration: " + std::to_string(grasps) +
+        " grasp given, expected at least two (one gives no standard error of a finger's factor)");
+  }
+  for (std::size_t f = 0; f < twin::kFingerCount; ++f) {
+    if (!(pass.finger_sum_f[f] > 0.0)) {
+      throw std::invalid_argument("per-finger calibration: finger " + std::to_string(f + 1) +
+                                  " has no samples in contact with a reference force");
+    }
+    // The factor the tables already read this finger with.
+    const double base = 1.0 + static_cast<double>(tables.finger_force_correction[f]);
+    const double factor = base * pass.finger_sum_r[f] / pass.finger_sum_f[f];
+    if (!(factor >= 0.5 && factor <= 2.0)) {
+      throw std::invalid_argument("per-finger calibration: finger " + std::to_string(f + 1) +
+                                  "'s modulus factor " + std::to_string(factor) +
+                                  " is outside 0.5 ... 2 (expected a few per cent from 1): its "
+                                  "logs are not of this gripper's finger");
+    }
+    fit->finger_modulus_factors[f] = factor;
+    fit->finger_modulus_factors_stderr[f] = base * mean_stderr(pass.finger_ratios[f]);
+  }
+  fit->per_finger_fitted = true;
 }
 
 }  // namespace
@@ -424,7 +460,7 @@ ModulusFit fit_modulus(const model::GripperConfig& config, const std::vector<Rec
   fit.pulley_radius_mm = config.rope.pulley_radius_mm * pulley;
   if (fit_pulley_radius) fit.pulley_radius_factor_stderr = pulley_stderr(tables, grasps, pulley);
   if (fit_per_finger) {
-    fit_finger_factors(tables, grasps, &fit);
+    finger_factors_from(pass, tables, grasps.size(), &fit);  // `pass` is these tables'
     // The residuals after every fit: the tables with each finger's factor.
     sensing::SensingTables corrected = tables;
     for (int i = 0; i < twin::kFingerCount; ++i) {
@@ -799,50 +835,7 @@ std::string calibrated_config_text(const std::string& config_text, const std::st
 
 void fit_finger_factors(const sensing::SensingTables& tables,
                         const std::vector<RecordedGrasp>& grasps, ModulusFit* fit) {
-  if (grasps.size() < 2) {
-    throw std::invalid_argument(
-        "per-finger calibration: " + std::to_string(grasps.size()) +
-        " grasp given, expected at least two (one gives no standard error of a finger's factor)");
-  }
-  std::array<double, twin::kFingerCount> sum_ref{}, sum_est{};
-  std::array<std::vector<double>, twin::kFingerCount> ratios;
-  for (const RecordedGrasp& g : grasps) {
-    const experiment::GraspEstimates est = experiment::estimate_grasp(tables, g.run);
-    for (std::size_t f = 0; f < twin::kFingerCount; ++f) {
-      double peak = 0.0;
-      for (const auto& r : g.reference_force_n) peak = std::max(peak, r[f]);
-      double r_sum = 0.0, f_sum = 0.0;
-      for (std::size_t k = 0; k < g.run.samples.size(); ++k) {
-        const double ref = g.reference_force_n[k][f];
-        const experiment::EstimateSample& e = est[k][f];
-        // The experiment's sample rule: reference above 5 % of its peak, in contact.
-        if (!(ref > 0.05 * peak) || !e.contact) continue;
-        r_sum += ref;
-        f_sum += e.model.force_n;
-      }
-      sum_ref[f] += r_sum;
-      sum_est[f] += f_sum;
-      if (f_sum > 0.0) ratios[f].push_back(r_sum / f_sum);
-    }
-  }
-  for (std::size_t f = 0; f < twin::kFingerCount; ++f) {
-    if (!(sum_est[f] > 0.0)) {
-      throw std::invalid_argument("per-finger calibration: finger " + std::to_string(f + 1) +
-                                  " has no samples in contact with a reference force");
-    }
-    // The factor the tables already read this finger with.
-    const double base = 1.0 + static_cast<double>(tables.finger_force_correction[f]);
-    const double factor = base * sum_ref[f] / sum_est[f];
-    if (!(factor >= 0.5 && factor <= 2.0)) {
-      throw std::invalid_argument("per-finger calibration: finger " + std::to_string(f + 1) +
-                                  "'s modulus factor " + std::to_string(factor) +
-                                  " is outside 0.5 ... 2 (expected a few per cent from 1): its "
-                                  "logs are not of this gripper's finger");
-    }
-    fit->finger_modulus_factors[f] = factor;
-    fit->finger_modulus_factors_stderr[f] = base * mean_stderr(ratios[f]);
-  }
-  fit->per_finger_fitted = true;
+  finger_factors_from(estimate_all(tables, grasps), tables, grasps.size(), fit);
 }
 
 CalibratedExperiment calibrate_experiment(const model::GripperConfig& config,

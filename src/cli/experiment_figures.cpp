@@ -79,12 +79,7 @@ void write_experiment_figures(const std::filesystem::path& dir,
     ChartSeries paper = series("paper method", ChartSeries::Style::kDashed);
     ChartSeries model_error = series("model method", ChartSeries::Style::kLine);
     ChartSeries paper_error = series("paper method", ChartSeries::Style::kDashed);
-    double peak = 0.0;
-    for (const twin::TwinSample& s : c.run.samples) {
-      double mean = 0.0;
-      for (const twin::FingerSample& f : s.fingers) mean += f.true_force_n / twin::kFingerCount;
-      peak = std::max(peak, mean);
-    }
+    const double peak = experiment::mean_true_force_peak_n(c.run);
     for (size_t k = first; k < c.run.samples.size(); ++k) {
       const twin::TwinSample& s = c.run.samples[k];
       double actual = 0.0, true_mean = 0.0, m = 0.0, p = 0.0;

@@ -100,18 +100,23 @@ GraspEstimates estimate_grasp(const sensing::SensingTables& tables, const twin::
   return out;
 }
 
+double mean_true_force_peak_n(const twin::GraspRun& run) {
+  double peak = 0.0;
+  for (const twin::TwinSample& s : run.samples) {
+    double mean = 0.0;
+    for (const twin::FingerSample& f : s.fingers) mean += f.true_force_n / twin::kFingerCount;
+    peak = std::max(peak, mean);
+  }
+  return peak;
+}
+
 void score_grasp(const sensing::SensingTables& tables, const twin::GraspRun& run,
                  const GraspEstimates& estimates, ScoreSums* paper, ScoreSums* model,
                  ScoreSums* paper_average, ScoreSums* model_average) {
   if (paper_average != nullptr || model_average != nullptr) {
     // The paper's measure: a finger out of contact estimates 0 N, as the
     // per-finger score has it.
-    double peak = 0.0;
-    for (const twin::TwinSample& s : run.samples) {
-      double mean = 0.0;
-      for (const twin::FingerSample& f : s.fingers) mean += f.true_force_n / twin::kFingerCount;
-      peak = std::max(peak, mean);
-    }
+    const double peak = mean_true_force_peak_n(run);
     for (size_t k = 0; k < run.samples.size(); ++k) {
       double truth = 0.0, paper_n = 0.0, model_n = 0.0;
       for (size_t f = 0; f < twin::kFingerCount; ++f) {

@@ -55,6 +55,20 @@ std::string line_of(const toml::source_region& region) {
   return region.begin.line > 0 ? ":" + std::to_string(region.begin.line) : std::string();
 }
 
+// A TOML float or integer that is finite and within the range, into *v.
+bool number_in(const toml::node& n, const Range& r, double* v) {
+  if (const auto* f = n.as_floating_point()) {
+    *v = f->get();
+  } else if (const auto* i = n.as_integer()) {
+    *v = static_cast<double>(i->get());
+  } else {
+    return false;
+  }
+  const bool low = r.min_open ? *v > r.min : *v >= r.min;
+  const bool high = r.max_open ? *v < r.max : *v <= r.max;
+  return std::isfinite(*v) && low && high;
+}
+
 // Reads one TOML table against a fixed list of keys; whatever is left over is
 // an unknown key.
 class TableReader {
@@ -65,16 +79,7 @@ class TableReader {
   double number(const char* key, const Range& r) {
     const toml::node& n = require(key, describe(r));
     double v = 0.0;
-    if (const auto* f = n.as_floating_point()) {
-      v = f->get();
-    } else if (const auto* i = n.as_integer()) {
-      v = static_cast<double>(i->get());
-    } else {
-      fail_at(n, key, show(n), describe(r));
-    }
-    const bool low = r.min_open ? v > r.min : v >= r.min;
-    const bool high = r.max_open ? v < r.max : v <= r.max;
-    if (!std::isfinite(v) || !low || !high) fail_at(n, key, show(n), describe(r));
+    if (!number_in(n, r, &v)) fail_at(n, key, show(n), describe(r));
     return v;
   }
 
@@ -88,19 +93,11 @@ class TableReader {
     std::vector<double> out;
     for (const toml::node& e : *a) {
       // Which element is wrong, counted from 1 (finger 1, 2, 3).
-      const std::string which =
-          expected + " (element " + std::to_string(out.size() + 1) + " is " + show(e) + ")";
       double v = 0.0;
-      if (const auto* f = e.as_floating_point()) {
-        v = f->get();
-      } else if (const auto* i = e.as_integer()) {
-        v = static_cast<double>(i->get());
-      } else {
-        fail_at(n, key, show(n), which);
+      if (!number_in(e, r, &v)) {
+        fail_at(n, key, show(n),
+                expected + " (element " + std::to_string(out.size() + 1) + " is " + show(e) + ")");
       }
-      const bool low = r.min_open ? v > r.min : v >= r.min;
-      const bool high = r.max_open ? v < r.max : v <= r.max;
-      if (!std::isfinite(v) || !low || !high) fail_at(n, key, show(n), which);
       out.push_back(v);
     }
     return out;

@@ -62,6 +62,17 @@ StreamRun feed(const SensingTables& t, const Stream& s, int ticks) {
   return r;
 }
 
+// The stream's code at tick k without its noise, the drive moved on first:
+// what GripperSensing's tests feed all three fingers.
+std::uint16_t noiseless_code(const SensingTables& t, const Stream& s, int k, DriveTracker* drive,
+                             std::int32_t* microsteps) {
+  if (k >= s.still && (s.stop_after < 0 || k < s.stop_after)) *microsteps += s.steps_per_tick;
+  drive->update(t, *microsteps);
+  const float turn = drive->finger_angle_rad() - s.contact_rad;
+  const float counts = turn > 0.0f ? s.slope * turn : 0.0f;
+  return static_cast<std::uint16_t>(std::round(s.offset + counts));
+}
+
 int first_contact(const StreamRun& r) {
   for (size_t k = 0; k < r.readouts.size(); ++k)
     if (r.readouts[k].contact) return static_cast<int>(k);
@@ -428,11 +439,7 @@ TEST(GripperSensing, OneFitAnUpdateAndEveryFingerUpdatedOnceATick) {
   DriveTracker drive;
   int late_ticks = 0;  // a finger's force more than 1 % off the lone finger's
   for (int k = 0; k < 1400; ++k) {
-    if (k >= s.still && k < s.stop_after) microsteps += s.steps_per_tick;
-    drive.update(t, microsteps);
-    const float turn = drive.finger_angle_rad() - s.contact_rad;
-    const float counts = turn > 0.0f ? s.slope * turn : 0.0f;
-    const auto code = static_cast<std::uint16_t>(std::round(s.offset + counts));
+    const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
     const std::uint16_t codes[kFingerCount] = {code, code, code};
     g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
     const FingerReadout& ref = lone.readouts[static_cast<size_t>(k)];
@@ -489,11 +496,7 @@ TEST(GripperSensing, EachFingersForceScaleMultipliesItsForcesOnly) {
   DriveTracker drive;
   int in_contact = 0;
   for (int k = 0; k < 1400; ++k) {
-    if (k >= s.still && k < s.stop_after) microsteps += s.steps_per_tick;
-    drive.update(plain, microsteps);
-    const float turn = drive.finger_angle_rad() - s.contact_rad;
-    const float counts = turn > 0.0f ? s.slope * turn : 0.0f;
-    const auto code = static_cast<std::uint16_t>(std::round(s.offset + counts));
+    const std::uint16_t code = noiseless_code(plain, s, k, &drive, &microsteps);
     const std::uint16_t codes[kFingerCount] = {code, code, code};
     a.update(plain, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
     b.update(scaled, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);

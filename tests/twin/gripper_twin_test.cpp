@@ -160,6 +160,7 @@ TEST(GripperTwin, AGripperSeedKeepsTheSameFingersAcrossCases) {
   g.diameter_mm = 90.0;
   g.contact_node = 13;
   g.seed = 3;
+  const GraspCase plain = g;  // no gripper seed
   const GripperTwin own(c, g);
   g.gripper_seed = 77;
   const GripperTwin first(c, g);
@@ -184,10 +185,6 @@ TEST(GripperTwin, AGripperSeedKeepsTheSameFingersAcrossCases) {
   EXPECT_DOUBLE_EQ(nominal.truth(2).modulus_mpa, 0.95 * c.material.youngs_modulus_mpa);
   // Without a gripper seed the departures follow the case's seed, drawn as
   // before gripper seeds existed (seed 3's moduli then, to 1e-9 for libm).
-  GraspCase plain;
-  plain.diameter_mm = 90.0;
-  plain.contact_node = 13;
-  plain.seed = 3;
   const GripperTwin again(c, plain);
   EXPECT_NEAR(again.truth(0).modulus_mpa, 34.551263901331637, 1e-9);
   EXPECT_NEAR(again.truth(1).modulus_mpa, 35.306117744916733, 1e-9);

@@ -103,6 +103,10 @@ struct ExperimentResult {
   double grasps_seconds = 0.0;
 };
 
+// The peak over the grasp of the three fingers' mean true force (the
+// paper's measure scores samples above 5 % of it; Figs. 8 and 9 too).
+double mean_true_force_peak_n(const twin::GraspRun& run);
+
 // Scores one grasp (all three fingers) for both methods, per finger and,
 // where the *_average sums are given, by the paper's measure.
 void score_grasp(const sensing::SensingTables& tables, const twin::GraspRun& run,
