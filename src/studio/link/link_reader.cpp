@@ -1,5 +1,6 @@
 #include "ropegrip/studio/link/link_reader.hpp"
 
+#include <QtCore/QElapsedTimer>
 #include <QtCore/QIODevice>
 
 namespace ropegrip::studio::link {
@@ -121,17 +122,22 @@ QString type_name(p::MessageType type) {
 
 }  // namespace
 
-LinkReader::LinkReader(QObject* parent) : QObject(parent) {}
+LinkReader::LinkReader(QObject* parent) : QObject(parent) {
+  read_more_.setSingleShot(true);
+  read_more_.setInterval(0);
+  connect(&read_more_, &QTimer::timeout, this, [this] { read_available(); });
+}
 
 void LinkReader::attach(QIODevice* device) {
   if (device_) disconnect(device_, nullptr, this, nullptr);
+  read_more_.stop();
   device_ = device;
   decoder_.reset_frame();
   closed_reported_ = false;
   if (!device) return;
-  connect(device, &QIODevice::readyRead, this, &LinkReader::read_available);
+  connect(device, &QIODevice::readyRead, this, [this] { read_available(); });
   connect(device, &QIODevice::readChannelFinished, this, [this] {
-    read_available();  // what came before the end
+    read_available(Drain::kAll);  // what came before the end
     if (!closed_reported_) {
       closed_reported_ = true;
       emit deviceClosed(QStringLiteral("the device ended the link (end of data)"));
@@ -147,14 +153,22 @@ void LinkReader::attach(QIODevice* device) {
   read_available();
 }
 
-void LinkReader::read_available() {
+void LinkReader::read_available(Drain drain) {
   QIODevice* device = device_;
   if (!device || !device->isOpen()) return;
+  QElapsedTimer spent;
+  spent.start();
   char chunk[4096];
   while (device_ == device && device->bytesAvailable() > 0) {
     const qint64 n = device->read(chunk, sizeof chunk);
     if (n <= 0) break;
     feed(chunk, n);
+    if (drain == Drain::kWithinBudget && spent.elapsed() >= read_budget_ms_) {
+      // A threaded port keeps filling while we decode: without this cut the
+      // loop need never end, and no timer of this thread would fire.
+      if (device_ == device && device->bytesAvailable() > 0) read_more_.start();
+      return;
+    }
   }
 }
 

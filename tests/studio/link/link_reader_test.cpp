@@ -8,7 +8,11 @@
 
 #include <QtCore/QBuffer>
 #include <QtCore/QByteArray>
+#include <QtCore/QCoreApplication>
+#include <QtCore/QElapsedTimer>
 #include <QtCore/QRandomGenerator>
+#include <QtCore/QTimer>
+#include <algorithm>
 #include <vector>
 
 #include "../support/fake_device.hpp"
@@ -134,6 +138,69 @@ TEST(LinkReader, DecodesRecordedFramesFromABuffer) {
   EXPECT_EQ(c.decoder.frames, 1 + 2 * sent.size() + 4);
   EXPECT_EQ(c.refused(), 0u);
   EXPECT_EQ(c.decoder.dropped_frames, 0u);
+}
+
+// Like the studio's threaded serial port under a stream faster than the UI
+// thread decodes: every read finds another frame behind it, for `frames`.
+class FloodingDevice : public QIODevice {
+ public:
+  explicit FloodingDevice(int frames) : left_(frames) {
+    open(QIODevice::ReadOnly | QIODevice::Unbuffered);
+    refill();
+  }
+  bool isSequential() const override { return true; }
+  qint64 bytesAvailable() const override { return incoming_.size() + QIODevice::bytesAvailable(); }
+  bool flooding() const { return left_ > 0; }
+
+ protected:
+  qint64 readData(char* data, qint64 max) override {
+    const qint64 n = std::min<qint64>(max, incoming_.size());
+    std::copy(incoming_.constData(), incoming_.constData() + n, data);
+    incoming_.remove(0, static_cast<qsizetype>(n));
+    refill();
+    return n;
+  }
+  qint64 writeData(const char*, qint64) override { return -1; }
+
+ private:
+  void refill() {
+    if (left_ <= 0) return;
+    incoming_.append(frame_of(synthetic_telemetry(sequence_), sequence_));
+    ++sequence_;
+    --left_;
+  }
+  QByteArray incoming_;
+  int left_;
+  quint16 sequence_ = 0;
+};
+
+TEST(LinkReader, LetsTheEventLoopRunWhileTheStreamOutrunsIt) {
+  // The heartbeat and the command timeouts are timers on the reader's
+  // thread: a read that drained a stream that never runs dry starved them
+  // (the firmware then faulted: heartbeat lost).
+  testing::ensure_core_app();
+  constexpr int kFrames = 2000;
+  FloodingDevice device(kFrames);
+  LinkReader reader;
+  reader.set_read_budget_ms(0);  // one read per pass of the event loop
+  Capture got(reader);
+  std::size_t decoded_when_timer_fired = 0;
+  bool fired = false;
+  QTimer::singleShot(0, [&] {
+    fired = true;
+    decoded_when_timer_fired = got.telemetry.size();
+  });
+  reader.attach(&device);
+  QElapsedTimer waited;
+  waited.start();
+  while ((device.flooding() || device.bytesAvailable() > 0) && waited.elapsed() < 20000)
+    QCoreApplication::processEvents();
+  ASSERT_TRUE(fired);
+  EXPECT_LT(decoded_when_timer_fired, static_cast<std::size_t>(kFrames / 2));
+  // Nothing lost by reading in slices.
+  ASSERT_EQ(got.telemetry.size(), static_cast<std::size_t>(kFrames));
+  EXPECT_EQ(reader.counters().decoder.dropped_frames, 0u);
+  EXPECT_EQ(reader.counters().refused(), 0u);
 }
 
 TEST(LinkReader, CountsGarbageAndKeepsEveryIntactFrame) {

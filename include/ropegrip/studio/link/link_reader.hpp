@@ -2,13 +2,18 @@
 // QSerialPort, a pty, a QProcess, a QBuffer in the tests) → the protocol
 // library's byte-at-a-time FrameDecoder → one typed Qt signal per message.
 // It reads only what readyRead announces, so it never blocks the thread it
-// lives in (the UI thread in the studio). Qt Core only.
+// lives in (the UI thread in the studio), and it reads for at most its read
+// budget per event before letting the event loop run: a stream faster than
+// the thread can decode (a loaded machine) must delay the plots, never the
+// link's heartbeat and command timeouts, which are timers on the same
+// thread. Qt Core only.
 #pragma once
 
 #include <QtCore/QIODevice>
 #include <QtCore/QObject>
 #include <QtCore/QPointer>
 #include <QtCore/QString>
+#include <QtCore/QTimer>
 #include <array>
 #include <cstdint>
 
@@ -51,6 +56,13 @@ class LinkReader : public QObject {
   const LinkCounters& counters() const { return counters_; }
   void reset_counters();
 
+  // How long one readyRead may decode before the rest waits for the next
+  // pass of the event loop; 0: one read (4 KB) per pass. The default keeps
+  // the 20 ms timers of the link client on time.
+  static constexpr int kDefaultReadBudgetMs = 10;
+  void set_read_budget_ms(int ms) { read_budget_ms_ = ms < 0 ? 0 : ms; }
+  int read_budget_ms() const { return read_budget_ms_; }
+
  signals:
   void helloReceived(const ropegrip::protocol::Hello& hello);
   void telemetryReceived(const ropegrip::protocol::Telemetry& telemetry, quint16 sequence);
@@ -69,7 +81,8 @@ class LinkReader : public QObject {
   void deviceClosed(const QString& reason);
 
  private:
-  void read_available();
+  enum class Drain { kWithinBudget, kAll };
+  void read_available(Drain drain = Drain::kWithinBudget);
   void handle_frame(const protocol::Frame& frame);
   template <class Message>
   bool decode(const protocol::Frame& frame, Message* out);
@@ -79,6 +92,8 @@ class LinkReader : public QObject {
   protocol::FrameDecoder decoder_{buffer_.data(), buffer_.size()};
   LinkCounters counters_;
   bool closed_reported_ = false;
+  int read_budget_ms_ = kDefaultReadBudgetMs;
+  QTimer read_more_;  // the rest of a read cut short by the budget
 };
 
 }  // namespace ropegrip::studio::link
