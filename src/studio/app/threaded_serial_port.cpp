@@ -17,8 +17,14 @@ ThreadedSerialPort::ThreadedSerialPort(QObject* parent) : QIODevice(parent) {
 }
 
 ThreadedSerialPort::~ThreadedSerialPort() {
+  writable_ = false;
   QMetaObject::invokeMethod(
-      worker_, [w = worker_] { w->close(); }, Qt::BlockingQueuedConnection);
+      worker_,
+      [w = worker_] {
+        w->stop_beating();
+        w->close();
+      },
+      Qt::BlockingQueuedConnection);
   thread_.quit();
   thread_.wait();
 }
@@ -34,14 +40,58 @@ bool ThreadedSerialPort::open_port(const QString& name, qint32 baud, QString* er
     QMutexLocker lock(&mutex_);
     incoming_.clear();
   }
+  {
+    QMutexLocker lock(&outgoing_mutex_);
+    outgoing_.clear();
+  }
+  writable_ = true;
   return QIODevice::open(QIODevice::ReadWrite | QIODevice::Unbuffered);
 }
 
 void ThreadedSerialPort::close() {
   if (!isOpen()) return;
+  writable_ = false;
   QIODevice::close();
   QMetaObject::invokeMethod(
-      worker_, [w = worker_] { w->close(); }, Qt::BlockingQueuedConnection);
+      worker_,
+      [w = worker_] {
+        w->stop_beating();
+        w->close();
+      },
+      Qt::BlockingQueuedConnection);
+}
+
+bool ThreadedSerialPort::queue_bytes(const char* data, qint64 size) {
+  if (!writable_) return false;
+  QMutexLocker lock(&outgoing_mutex_);
+  outgoing_.append(data, static_cast<qsizetype>(size));
+  if (flush_pending_) return true;  // the flush in flight takes these too
+  flush_pending_ = true;
+  QMetaObject::invokeMethod(
+      worker_,
+      [this] {
+        QByteArray bytes;
+        {
+          QMutexLocker inner(&outgoing_mutex_);
+          bytes.swap(outgoing_);
+          flush_pending_ = false;
+        }
+        worker_->write(bytes);
+      },
+      Qt::QueuedConnection);
+  return true;
+}
+
+void ThreadedSerialPort::start_heartbeat(std::function<void()> beat, int interval_ms) {
+  QMetaObject::invokeMethod(
+      worker_, [w = worker_, beat, interval_ms] { w->start_beating(beat, interval_ms); },
+      Qt::BlockingQueuedConnection);
+}
+
+void ThreadedSerialPort::stop_heartbeat() {
+  // Blocking: once this returns, no beat runs or will run.
+  QMetaObject::invokeMethod(
+      worker_, [w = worker_] { w->stop_beating(); }, Qt::BlockingQueuedConnection);
 }
 
 qint64 ThreadedSerialPort::bytesAvailable() const {
@@ -58,10 +108,8 @@ qint64 ThreadedSerialPort::readData(char* data, qint64 max) {
 }
 
 qint64 ThreadedSerialPort::writeData(const char* data, qint64 size) {
-  const QByteArray bytes(data, static_cast<qsizetype>(size));
-  QMetaObject::invokeMethod(
-      worker_, [w = worker_, bytes] { w->write(bytes); }, Qt::QueuedConnection);
-  return size;
+  // The same queue as the heartbeat's, so that the order holds.
+  return queue_bytes(data, size) ? size : -1;
 }
 
 void ThreadedSerialPort::deliver(const QByteArray& bytes) {
@@ -117,6 +165,22 @@ void SerialWorker::write(const QByteArray& bytes) {
   if (!port_) return;
   if (port_->write(bytes) != bytes.size())
     emit failed(QSerialPort::WriteError, port_->errorString());
+}
+
+void SerialWorker::start_beating(std::function<void()> beat, int interval_ms) {
+  stop_beating();
+  beat_timer_ = new QTimer(this);
+  beat_timer_->setTimerType(Qt::PreciseTimer);
+  beat_timer_->setInterval(interval_ms);
+  connect(beat_timer_, &QTimer::timeout, this, std::move(beat));
+  beat_timer_->start();
+}
+
+void SerialWorker::stop_beating() {
+  if (!beat_timer_) return;
+  beat_timer_->stop();
+  delete beat_timer_;
+  beat_timer_ = nullptr;
 }
 
 void SerialWorker::close() {

@@ -55,6 +55,7 @@ constexpr int kTickMs = 20;
 LinkClient::LinkClient(LinkOptions options, QObject* parent)
     : QObject(parent), options_(options), reader_(this) {
   clock_.start();
+  tx_->clock.start();
   tick_.setInterval(kTickMs);
   connect(&tick_, &QTimer::timeout, this, &LinkClient::on_tick);
   connect(&reader_, &LinkReader::helloReceived, this, &LinkClient::on_hello);
@@ -71,14 +72,19 @@ LinkClient::LinkClient(LinkOptions options, QObject* parent)
   connect(&reader_, &LinkReader::frameRefused, this, &LinkClient::on_frame_refused);
 }
 
+LinkClient::~LinkClient() {
+  // The heartbeat thread holds only tx_ (shared); stop it beating for a
+  // client that is gone.
+  if (device_ && threaded_) threaded_->stop_heartbeat();
+}
+
 void LinkClient::on_frame_refused(p::Status, const QString& message) {
   // Each refusal is counted (reader().counters()); the log names the first
   // few of a connection and then every 100th, so line noise cannot flood it.
   ++refused_logged_;
   if (refused_logged_ <= kRefusalsLoggedInFull || refused_logged_ % 100 == 0)
-    emit logMessage(QStringLiteral("%1 (refusal %2 of this connection)")
-                        .arg(message)
-                        .arg(refused_logged_));
+    emit logMessage(
+        QStringLiteral("%1 (refusal %2 of this connection)").arg(message).arg(refused_logged_));
 }
 
 QString LinkClient::peer_firmware() const {
@@ -110,8 +116,10 @@ void LinkClient::open_link(QIODevice* device) {
     return;
   }
   device_ = device;
+  threaded_ = dynamic_cast<ThreadedTransport*>(device);
   peer_ = {};
-  last_device_sequence_.reset();
+  tx_->last_device_sequence = -1;
+  tx_->heartbeats = 0;
   hellos_sent_ = 0;
   refused_logged_ = 0;
   reader_.reset_counters();
@@ -141,49 +149,99 @@ void LinkClient::fail_all(const QString& reason) {
   }
 }
 
-void LinkClient::close_link(const QString& reason) {
+void LinkClient::detach_device() {
   reader_.attach(nullptr);
+  if (device_ && threaded_) threaded_->stop_heartbeat();
+  threaded_ = nullptr;
   device_ = nullptr;
+}
+
+void LinkClient::close_link(const QString& reason) {
+  detach_device();
   fail_all(reason);
   set_state(LinkState::kDisconnected, reason);
 }
 
 void LinkClient::device_lost(const QString& reason) {
   if (state_ == LinkState::kDisconnected || state_ == LinkState::kLost) return;
-  reader_.attach(nullptr);
-  device_ = nullptr;
+  detach_device();
   fail_all(QStringLiteral("link lost: %1").arg(reason));
   set_state(LinkState::kLost, reason);
 }
 
 template <class Message>
-std::optional<quint16> LinkClient::send(const Message& message) {
+std::optional<quint16> LinkClient::send(const Message& message, const BeforeWrite& before_write) {
   if (!device_) {
     last_error_ = QStringLiteral("not connected");
     return std::nullopt;
   }
   std::array<std::uint8_t, p::kMaxFrameBytes> frame{};
-  const quint16 seq = tx_sequence_;
-  const p::EncodeResult r = p::encode_message(message, seq, frame.data(), frame.size());
-  if (r.status != p::Status::kOk) {
-    last_error_ =
-        QStringLiteral("the protocol refuses this message: %1").arg(describe_status(r.status));
-    return std::nullopt;
+  bool written = false;
+  quint16 seq = 0;
+  {
+    // Only a threaded transport's heartbeat takes numbers on another
+    // thread; a plain device may call back into send() during its write.
+    std::unique_lock<std::mutex> lock(tx_->mutex, std::defer_lock);
+    if (threaded_) lock.lock();
+    seq = tx_->next_sequence;
+    const p::EncodeResult r = p::encode_message(message, seq, frame.data(), frame.size());
+    if (r.status != p::Status::kOk) {
+      last_error_ =
+          QStringLiteral("the protocol refuses this message: %1").arg(describe_status(r.status));
+      return std::nullopt;
+    }
+    ++tx_->next_sequence;  // taken: a frame sent during the write gets the next one
+    if (before_write) before_write(seq);
+    const auto* bytes = reinterpret_cast<const char*>(frame.data());
+    const qint64 size = static_cast<qint64>(r.size);
+    written = threaded_ ? threaded_->queue_bytes(bytes, size) : device_->write(bytes, size) == size;
   }
-  const qint64 size = static_cast<qint64>(r.size);
-  const qint64 written = device_->write(reinterpret_cast<const char*>(frame.data()), size);
-  if (written != size) {
-    last_error_ = QStringLiteral("cannot write to the device: %1").arg(device_->errorString());
+  if (!written) {
+    last_error_ = QStringLiteral("cannot write to the device: %1")
+                      .arg(device_ ? device_->errorString() : QStringLiteral("closed"));
     device_lost(last_error_);
     return std::nullopt;
   }
-  ++tx_sequence_;
   return seq;
 }
 
+p::Ack LinkClient::heartbeat_of(const TxShared& tx) {
+  // An ack of the device's last frame: any valid frame is a heartbeat, and
+  // the firmware answers none of the host's acks.
+  p::Ack beat;
+  beat.acked_sequence = static_cast<quint16>(std::max(0, tx.last_device_sequence.load()));
+  return beat;
+}
+
+void LinkClient::renew_heartbeat_lease() {
+  tx_->lease_until_ms = tx_->clock.elapsed() + options_.heartbeat_lease_ms;
+}
+
+void LinkClient::start_threaded_heartbeat() {
+  if (!threaded_ || options_.heartbeat_ms <= 0) return;
+  renew_heartbeat_lease();
+  // Runs on the transport's thread: it touches only tx_ and the transport.
+  threaded_->start_heartbeat(
+      [tx = tx_, transport = threaded_] {
+        if (tx->clock.elapsed() > tx->lease_until_ms.load()) return;  // our thread hangs
+        const p::Ack beat = heartbeat_of(*tx);
+        std::array<std::uint8_t, p::kMaxFrameBytes> frame{};
+        const std::lock_guard<std::mutex> lock(tx->mutex);
+        const p::EncodeResult r =
+            p::encode_message(beat, tx->next_sequence, frame.data(), frame.size());
+        if (r.status != p::Status::kOk) return;
+        if (!transport->queue_bytes(reinterpret_cast<const char*>(frame.data()),
+                                    static_cast<qint64>(r.size)))
+          return;  // closed: the client hears of it from the port
+        ++tx->next_sequence;
+        ++tx->heartbeats;
+      },
+      options_.heartbeat_ms);
+}
+
 template <class Message>
-std::optional<quint16> LinkClient::command(const Message& message, CommandKind kind,
-                                           int timeout_ms) {
+std::optional<quint16> LinkClient::command(const Message& message, CommandKind kind, int timeout_ms,
+                                           const BeforeWrite& also_before_write) {
   if (state_ != LinkState::kConnected) {
     last_error_ = QStringLiteral("%1: not connected (link %2: %3)")
                       .arg(describe_command(kind), describe_link_state(state_), state_message_);
@@ -195,13 +253,16 @@ std::optional<quint16> LinkClient::command(const Message& message, CommandKind k
     return std::nullopt;
   }
   // Tracked before the write: a device (or a loopback) may answer at once.
-  const quint16 next = tx_sequence_;
-  pending_.insert(next,
-                  Pending{kind, clock_.elapsed() + timeout_ms,
-                          QStringLiteral("%1 (seq %2)").arg(describe_command(kind)).arg(next)});
-  const std::optional<quint16> seq = send(message);
+  std::optional<quint16> tracked;
+  const std::optional<quint16> seq = send(message, [&](quint16 next) {
+    tracked = next;
+    pending_.insert(next,
+                    Pending{kind, clock_.elapsed() + timeout_ms,
+                            QStringLiteral("%1 (seq %2)").arg(describe_command(kind)).arg(next)});
+    if (also_before_write) also_before_write(next);
+  });
   if (!seq) {
-    pending_.remove(next);
+    if (tracked) pending_.remove(*tracked);
     last_error_ = QStringLiteral("%1: %2").arg(describe_command(kind), last_error_);
     return std::nullopt;
   }
@@ -329,16 +390,17 @@ void LinkClient::send_next_table_frame() {
     m.data_bytes = static_cast<std::uint8_t>(upload_.chunk_bytes);
     std::memcpy(m.data.data(), upload_.blob.constData() + upload_.offset,
                 static_cast<std::size_t>(upload_.chunk_bytes));
-    upload_.sequence = tx_sequence_;  // before the write: the ack may come at once
-    seq = command(m, CommandKind::kTableChunk, options_.table_timeout_ms);
+    // Before the write: the ack may come at once.
+    seq = command(m, CommandKind::kTableChunk, options_.table_timeout_ms,
+                  [this](quint16 next) { upload_.sequence = next; });
   } else {
     p::TableCommit m;
     m.total_bytes = static_cast<std::uint32_t>(total);
     m.crc32 = sensing::crc32(reinterpret_cast<const std::uint8_t*>(upload_.blob.constData()),
                              static_cast<std::size_t>(total));
     upload_.committing = true;
-    upload_.sequence = tx_sequence_;
-    seq = command(m, CommandKind::kTableCommit, options_.table_timeout_ms);
+    seq = command(m, CommandKind::kTableCommit, options_.table_timeout_ms,
+                  [this](quint16 next) { upload_.sequence = next; });
   }
   if (!seq) finish_upload(false, QStringLiteral("table upload: %1").arg(last_error_));
 }
@@ -396,14 +458,19 @@ void LinkClient::emergency_stop() {
   ++emergency_sent_;
   // Tracked before the write (the ack may come at once); sent whatever the
   // link state (a handshake may still be running).
-  const quint16 next = tx_sequence_;
-  emergency_sequence_ = next;
-  pending_.insert(next, Pending{CommandKind::kStop, clock_.elapsed() + options_.command_timeout_ms,
-                                QStringLiteral("emergency stop (seq %1)").arg(next)});
-  emit logMessage(
-      QStringLiteral("EMERGENCY STOP sent (seq %1, attempt %2)").arg(next).arg(emergency_sent_));
-  if (!send(p::Stop{})) {
-    pending_.remove(next);
+  std::optional<quint16> tracked;
+  const std::optional<quint16> sent = send(p::Stop{}, [&](quint16 next) {
+    tracked = next;
+    emergency_sequence_ = next;
+    pending_.insert(next,
+                    Pending{CommandKind::kStop, clock_.elapsed() + options_.command_timeout_ms,
+                            QStringLiteral("emergency stop (seq %1)").arg(next)});
+  });
+  if (sent) {
+    emit logMessage(
+        QStringLiteral("EMERGENCY STOP sent (seq %1, attempt %2)").arg(*sent).arg(emergency_sent_));
+  } else {
+    if (tracked) pending_.remove(*tracked);
     if (!emergency_sequence_) return;  // device_lost() has reported it
     emergency_sequence_.reset();
     emit emergencyStopFinished(
@@ -426,6 +493,7 @@ void LinkClient::on_hello(const p::Hello& hello) {
   }
   if (state_ != LinkState::kHandshaking) return;
   next_heartbeat_ms_ = clock_.elapsed() + options_.heartbeat_ms;
+  start_threaded_heartbeat();
   set_state(
       LinkState::kConnected,
       QStringLiteral("%1, protocol version %2").arg(peer_firmware()).arg(hello.protocol_version));
@@ -440,14 +508,13 @@ void LinkClient::on_version_mismatch(int peer_version) {
           "update the firmware or the studio so that both match")
           .arg(peer_version)
           .arg(p::kProtocolVersion);
-  reader_.attach(nullptr);
-  device_ = nullptr;
+  detach_device();
   fail_all(message);
   set_state(LinkState::kRefused, message);
 }
 
 void LinkClient::on_device_frame(quint16 sequence) {
-  last_device_sequence_ = sequence;
+  tx_->last_device_sequence.store(sequence, std::memory_order_relaxed);
 }
 
 void LinkClient::on_ack(quint16 sequence) {
@@ -505,8 +572,7 @@ void LinkClient::on_tick() {
       } else {
         why += QStringLiteral(": %1 frames received but no hello").arg(c.decoder.frames);
       }
-      reader_.attach(nullptr);
-      device_ = nullptr;
+      detach_device();
       fail_all(why);
       set_state(LinkState::kRefused, why);
       return;
@@ -541,13 +607,12 @@ void LinkClient::on_tick() {
         QStringLiteral("%1: no answer from the device within %2 ms").arg(it->what).arg(timeout));
     if (!device_) return;
   }
-  if (state_ == LinkState::kConnected && options_.heartbeat_ms > 0 && now >= next_heartbeat_ms_) {
+  if (state_ != LinkState::kConnected || options_.heartbeat_ms <= 0) return;
+  if (threaded_) {
+    renew_heartbeat_lease();  // the transport's thread beats
+  } else if (now >= next_heartbeat_ms_) {
     next_heartbeat_ms_ = now + options_.heartbeat_ms;
-    // An ack of the device's last frame: any valid frame is a heartbeat, and
-    // the firmware answers none of the host's acks.
-    p::Ack beat;
-    beat.acked_sequence = last_device_sequence_.value_or(0);
-    send(beat);
+    if (send(heartbeat_of(*tx_))) ++tx_->heartbeats;
   }
 }
 

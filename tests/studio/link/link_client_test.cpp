@@ -209,6 +209,86 @@ TEST(LinkClient, SendsAHeartbeatWhileConnected) {
   EXPECT_GE(rig.gripper.count(p::MessageType::kAck), 3);
 }
 
+// A FakeDevice that is a ThreadedTransport: the test plays its thread and
+// calls the beat itself.
+class FakeThreadedDevice : public FakeDevice, public ThreadedTransport {
+ public:
+  bool queue_bytes(const char* data, qint64 size) override { return write(data, size) == size; }
+  void start_heartbeat(std::function<void()> beat, int interval_ms) override {
+    beat_ = std::move(beat);
+    interval_ms_ = interval_ms;
+  }
+  void stop_heartbeat() override {
+    beat_ = nullptr;
+    ++stops;
+  }
+  bool beating() const { return static_cast<bool>(beat_); }
+  void beat() {
+    if (beat_) beat_();
+  }
+  int interval_ms() const { return interval_ms_; }
+  int stops = 0;
+
+ private:
+  std::function<void()> beat_;
+  int interval_ms_ = 0;
+};
+
+TEST(LinkClient, OnAThreadedTransportTheTransportBeatsWhileTheLeaseHolds) {
+  testing::ensure_core_app();
+  FakeThreadedDevice device;
+  FakeGripper gripper(device);
+  gripper.answer = [&](const p::Frame& f) {
+    if (f.header.type == p::MessageType::kHello) gripper.send(testing::device_hello());
+    if (f.header.type == p::MessageType::kStop) gripper.ack(f.header.sequence);
+  };
+  LinkOptions o = fast_options();
+  o.heartbeat_lease_ms = 150;
+  LinkClient client(o);
+  client.open_link(&device);
+  ASSERT_EQ(client.state(), LinkState::kConnected);
+  ASSERT_TRUE(device.beating());
+  EXPECT_EQ(device.interval_ms(), o.heartbeat_ms);
+
+  // The client's own thread sends no heartbeat of its own now.
+  QTest::qWait(200);
+  EXPECT_EQ(gripper.count(p::MessageType::kAck), 0);
+  // The transport's beats and the client's commands share one sequence.
+  gripper.send(testing::synthetic_telemetry(7));  // the device's frame 1
+  QCoreApplication::processEvents();
+  device.beat();
+  const auto stop = client.stop();
+  ASSERT_TRUE(stop.has_value());
+  device.beat();
+  ASSERT_EQ(gripper.received.size(), 4u);  // hello, ack, stop, ack
+  for (std::size_t k = 1; k < gripper.received.size(); ++k)
+    EXPECT_EQ(gripper.received[k].header.sequence,
+              static_cast<quint16>(gripper.received[k - 1].header.sequence + 1))
+        << k;
+  EXPECT_EQ(gripper.received[1].header.type, p::MessageType::kAck);
+  EXPECT_EQ(gripper.received[2].header.sequence, *stop);
+  p::Ack beat;
+  ASSERT_EQ(p::decode_body(reinterpret_cast<const std::uint8_t*>(gripper.received[1].body.data()),
+                           static_cast<std::size_t>(gripper.received[1].body.size()), &beat),
+            p::Status::kOk);
+  EXPECT_EQ(beat.acked_sequence, 1u);  // the device's last frame
+  EXPECT_EQ(client.heartbeats_sent(), 2u);
+
+  // The client's thread stops ticking (hangs) past the lease: no more beats,
+  // so the firmware's supervision can stop the gripper.
+  QTest::qSleep(o.heartbeat_lease_ms + 100);
+  device.beat();
+  EXPECT_EQ(gripper.received.size(), 4u);
+  // It ticks again: the lease is renewed.
+  QTest::qWait(3 * 20);
+  device.beat();
+  EXPECT_EQ(gripper.received.size(), 5u);
+
+  client.close_link();
+  EXPECT_FALSE(device.beating());
+  EXPECT_EQ(device.stops, 1);
+}
+
 QByteArray paper_blob() {
   static const QByteArray blob = [] {
     sensing::TableOptions o;

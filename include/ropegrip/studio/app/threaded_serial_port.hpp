@@ -4,21 +4,27 @@
 // QIODevice, in the UI thread, hands the bytes to the link reader from an
 // in-memory queue and queues writes to the worker. So a slow redraw delays
 // the plots, never the device: the gripper's (or the SIL's) transmit buffer
-// never fills and no frame is dropped.
+// never fills and no frame is dropped. The link's heartbeat runs on the
+// worker too (link::ThreadedTransport), so a slow redraw does not fault the
+// firmware either.
 #pragma once
 
 #include <QtCore/QByteArray>
 #include <QtCore/QIODevice>
 #include <QtCore/QMutex>
 #include <QtCore/QThread>
+#include <QtCore/QTimer>
 #include <QtSerialPort/QSerialPort>
 #include <atomic>
+#include <functional>
+
+#include "ropegrip/studio/link/link_client.hpp"
 
 namespace ropegrip::studio::app {
 
 class SerialWorker;
 
-class ThreadedSerialPort : public QIODevice {
+class ThreadedSerialPort : public QIODevice, public link::ThreadedTransport {
   Q_OBJECT
 
  public:
@@ -37,6 +43,12 @@ class ThreadedSerialPort : public QIODevice {
   // Bytes received but not yet read (the UI thread's backlog).
   qint64 backlog() const { return bytesAvailable(); }
 
+  // link::ThreadedTransport: any thread may queue; the worker writes the
+  // queue in order; the beat runs on the worker.
+  bool queue_bytes(const char* data, qint64 size) override;
+  void start_heartbeat(std::function<void()> beat, int interval_ms) override;
+  void stop_heartbeat() override;
+
  signals:
   // From the worker's QSerialPort (ResourceError: the port vanished).
   void portError(QSerialPort::SerialPortError code, const QString& message);
@@ -54,6 +66,10 @@ class ThreadedSerialPort : public QIODevice {
   mutable QMutex mutex_;
   QByteArray incoming_;
   std::atomic<bool> notify_pending_{false};
+  QMutex outgoing_mutex_;
+  QByteArray outgoing_;         // queued, not yet handed to the QSerialPort
+  bool flush_pending_ = false;  // under outgoing_mutex_
+  std::atomic<bool> writable_{false};
   QString name_;
 };
 
@@ -66,6 +82,8 @@ class SerialWorker : public QObject {
   bool open(const QString& name, qint32 baud, QString* error, QSerialPort::SerialPortError* code);
   void write(const QByteArray& bytes);
   void close();
+  void start_beating(std::function<void()> beat, int interval_ms);
+  void stop_beating();
 
  signals:
   void failed(QSerialPort::SerialPortError code, const QString& message);
@@ -74,6 +92,7 @@ class SerialWorker : public QObject {
   void read();
   ThreadedSerialPort* owner_;
   QSerialPort* port_ = nullptr;
+  QTimer* beat_timer_ = nullptr;
 };
 
 }  // namespace ropegrip::studio::app

@@ -3,7 +3,9 @@
 // sensing-table upload (table_chunk × N + table_commit, each waiting for its
 // ack), a heartbeat so the firmware's link supervision stays quiet, and the
 // emergency stop. Everything is asynchronous (signals and QTimers): it never
-// waits on the device, so the UI thread never blocks. Qt Core only.
+// waits on the device, so the UI thread never blocks. On a transport with a
+// thread of its own (ThreadedTransport) the heartbeat runs on that thread,
+// so that a long redraw cannot starve it. Qt Core only.
 #pragma once
 
 #include <QtCore/QByteArray>
@@ -14,7 +16,11 @@
 #include <QtCore/QPointer>
 #include <QtCore/QString>
 #include <QtCore/QTimer>
+#include <atomic>
 #include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
 #include <optional>
 
 #include "ropegrip/protocol/messages.hpp"
@@ -43,6 +49,22 @@ enum class CommandKind {
 };
 QString describe_command(CommandKind kind);
 
+// A transport that writes from a thread of its own (the studio's threaded
+// serial port). The link client then sends its heartbeat from that thread:
+// the firmware faults after 1 s without a frame, and a redraw of the charts
+// on a loaded machine can hold the UI thread that long.
+class ThreadedTransport {
+ public:
+  virtual ~ThreadedTransport() = default;
+  // Thread-safe; bytes go out in the order of the calls, whichever thread
+  // calls. False: the transport cannot take them (closed).
+  virtual bool queue_bytes(const char* data, qint64 size) = 0;
+  // Calls `beat` on the transport's thread every interval_ms until
+  // stop_heartbeat(), which returns once no beat runs or will run.
+  virtual void start_heartbeat(std::function<void()> beat, int interval_ms) = 0;
+  virtual void stop_heartbeat() = 0;
+};
+
 struct LinkOptions {
   int handshake_timeout_ms = 1000;  // per hello sent
   int handshake_attempts = 3;       // hellos sent before giving up
@@ -51,6 +73,10 @@ struct LinkOptions {
   int heartbeat_ms = 250;           // while connected; 0: none. The firmware faults
                                     // after heartbeat_timeout_ms (1 s) without a frame.
   int emergency_retries = 3;        // stops resent while unconfirmed
+  // On a ThreadedTransport the heartbeat goes on only while the client's own
+  // thread has ticked within this: a studio that hangs for good still lets
+  // the firmware time out and stop the gripper.
+  int heartbeat_lease_ms = 5000;
 };
 
 class LinkClient : public QObject {
@@ -58,6 +84,7 @@ class LinkClient : public QObject {
 
  public:
   explicit LinkClient(LinkOptions options = {}, QObject* parent = nullptr);
+  ~LinkClient() override;
 
   LinkReader& reader() { return reader_; }
   const LinkOptions& options() const { return options_; }
@@ -89,6 +116,8 @@ class LinkClient : public QObject {
   std::optional<quint16> set_param(quint16 param_id, float value);
   QString last_error() const { return last_error_; }
   int pending_commands() const { return static_cast<int>(pending_.size()); }
+  // Heartbeats sent on this connection (from either thread).
+  std::uint32_t heartbeats_sent() const { return tx_->heartbeats.load(); }
 
   // Checks the blob (sensing::parse_tables: magic, version, length, CRC,
   // values) and starts the upload; false with *error set if the blob is bad,
@@ -127,10 +156,30 @@ class LinkClient : public QObject {
     quint16 sequence = 0;     // of the frame in flight
   };
 
+  // The transmit side shared with a ThreadedTransport's heartbeat thread: a
+  // frame's sequence number is taken and its bytes queued under one lock,
+  // so the device sees the numbers in order whichever thread sent.
+  struct TxShared {
+    std::mutex mutex;
+    quint16 next_sequence = 0;                  // under mutex
+    std::atomic<int> last_device_sequence{-1};  // -1: none yet
+    std::atomic<qint64> lease_until_ms{0};      // on clock
+    std::atomic<std::uint32_t> heartbeats{0};
+    QElapsedTimer clock;
+  };
+  // Called with the frame's sequence number before its bytes are written:
+  // a device (or a loopback) may answer during the write.
+  using BeforeWrite = std::function<void(quint16)>;
+
   template <class Message>
-  std::optional<quint16> send(const Message& message);
+  std::optional<quint16> send(const Message& message, const BeforeWrite& before_write = {});
   template <class Message>
-  std::optional<quint16> command(const Message& message, CommandKind kind, int timeout_ms);
+  std::optional<quint16> command(const Message& message, CommandKind kind, int timeout_ms,
+                                 const BeforeWrite& also_before_write = {});
+  static protocol::Ack heartbeat_of(const TxShared& tx);
+  void detach_device();
+  void start_threaded_heartbeat();
+  void renew_heartbeat_lease();
   void set_state(LinkState state, const QString& message);
   void send_hello();
   void on_hello(const protocol::Hello& hello);
@@ -148,11 +197,11 @@ class LinkClient : public QObject {
   LinkOptions options_;
   LinkReader reader_;
   QPointer<QIODevice> device_;
+  ThreadedTransport* threaded_ = nullptr;  // device_ as a threaded transport, or none
+  std::shared_ptr<TxShared> tx_ = std::make_shared<TxShared>();
   LinkState state_ = LinkState::kDisconnected;
   QString state_message_ = QStringLiteral("not connected");
   protocol::Hello peer_;
-  quint16 tx_sequence_ = 0;
-  std::optional<quint16> last_device_sequence_;
   QString last_error_;
   QHash<quint16, Pending> pending_;
   Upload upload_;
