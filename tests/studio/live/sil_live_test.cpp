@@ -95,17 +95,26 @@ TEST(SilLive, GraspAtFullRateWithNoLostFrameRecordedAndPlotted) {
   ASSERT_TRUE(QTest::qWaitFor([&] { return !done.isEmpty(); }, 2000));
   ASSERT_TRUE(done.at(0).at(2).toBool()) << done.at(0).at(3).toString().toStdString() << "\n"
                                          << w.log_text().toStdString();
+  // Mid-grasp, for the CI artifact: 0.3 s into contact (of about 0.6 s), or
+  // as contact ends if it was shorter. Taken from the stream, not by polling
+  // the window: a loaded machine decodes in long bursts and a poll may fall
+  // only before and after the contact phase.
   bool shot_taken = false;
+  int contact_frames = 0;
+  QObject shooter;  // ends the connection on every way out of this test
+  QObject::connect(
+      &w.client().reader(), &link::LinkReader::telemetryReceived, &shooter,
+      [&](const p::Telemetry& t, quint16) {
+        if (shot_taken) return;
+        if (t.state == p::GripperState::kContact) ++contact_frames;
+        const bool ended = contact_frames > 0 && t.state != p::GripperState::kContact;
+        if (contact_frames < 300 && !ended) return;
+        shot_taken = true;
+        const QImage shot = w.screenshot();  // the window already has this frame
+        EXPECT_TRUE(shot.save(artifact(QStringLiteral("studio_sil_grasp.png")), "PNG"));
+      });
   ASSERT_TRUE(QTest::qWaitFor(
       [&] {
-        // Any poll in contact (0.6 s of it in real time; a loaded machine may
-        // poll the window only a few times in that).
-        if (!shot_taken && last_state(w.model()) == p::GripperState::kContact) {
-          // Mid-grasp, for the CI artifact.
-          const QImage shot = w.screenshot();
-          shot.save(artifact(QStringLiteral("studio_sil_grasp.png")), "PNG");
-          shot_taken = true;
-        }
         const p::GripperState s = last_state(w.model());
         return s == p::GripperState::kHolding || s == p::GripperState::kFault;
       },
@@ -214,9 +223,8 @@ TEST(SilLive, GraspAtFullRateWithNoLostFrameRecordedAndPlotted) {
     EXPECT_GE(f.node, 10);  // a contact node (DESIGN.md §2.1)
     EXPECT_LE(f.node, 16);
   }
-#ifndef ROPEGRIP_SIL_FAST
-  EXPECT_TRUE(shot_taken);  // mid-grasp (a --fast grasp may pass between two polls)
-#endif
+  EXPECT_TRUE(shot_taken);  // mid-grasp
+  EXPECT_GT(contact_frames, 0);
   // The recording is a CI artifact too (docs/studio.md replays it).
   const QString kept = artifact(QStringLiteral("studio_sil_grasp.csv"));
   QFile::remove(kept);
