@@ -756,16 +756,10 @@ std::string calibrated_config_text(const std::string& config_text, const std::st
                   "%.4f x the previous value, standard error %.4f.",
                   fit.finger_factors.size(), fit.samples, fit.factor, fit.factor_stderr);
   }
-  // The keys to set, each on a line of its own in its section.
-  struct Key {
-    const char* section;
-    const char* name;
-    std::string value;
-    std::string note;
-    bool replaced = false;
-  };
-  std::vector<Key> keys;
-  if (fit.modulus_fitted) keys.push_back({"[material]", "youngs_modulus_mpa", value, note});
+  // Each value replaced where it stands (docs/calibration.md): the user's
+  // layout and comments are kept.
+  std::vector<model::ConfigEdit> edits;
+  if (fit.modulus_fitted) edits.push_back({"material.youngs_modulus_mpa", value, note});
   if (fit.per_finger_fitted) {
     char factors[128];
     std::snprintf(factors, sizeof factors, "[%.4f, %.4f, %.4f]", fit.finger_modulus_factors[0],
@@ -776,54 +770,30 @@ std::string calibrated_config_text(const std::string& config_text, const std::st
                   "%.4f.",
                   fit.finger_modulus_factors_stderr[0], fit.finger_modulus_factors_stderr[1],
                   fit.finger_modulus_factors_stderr[2]);
-    keys.push_back({"[material]", "finger_modulus_factors", factors, factors_note});
+    edits.push_back({"material.finger_modulus_factors", factors, factors_note});
   }
+  char radius[64];
+  std::snprintf(radius, sizeof radius, "%.4f", fit.pulley_radius_mm);
   if (fit.pulley_radius_fitted) {
-    char radius[64];
-    std::snprintf(radius, sizeof radius, "%.4f", fit.pulley_radius_mm);
     char radius_note[256];
     std::snprintf(radius_note, sizeof radius_note,
                   "# Calibrated by `ropegrip calibrate %s`: %.4f x the previous value, standard "
                   "error %.4f.",
                   fit.object_diameter_mm > 0.0 ? "--object-diameter-mm" : "--fit-pulley-radius",
                   fit.pulley_radius_factor, fit.pulley_radius_factor_stderr);
-    keys.push_back({"[rope]", "pulley_radius_mm", radius, radius_note});
+    edits.push_back({"rope.pulley_radius_mm", radius, radius_note});
   }
-  std::istringstream in(config_text);
-  std::ostringstream out;
-  std::string line;
-  std::string section;
-  while (std::getline(in, line)) {
-    std::string trimmed = line;
-    trimmed.erase(0, trimmed.find_first_not_of(" \t"));
-    if (!trimmed.empty() && trimmed[0] == '[') section = trimmed.substr(0, trimmed.find(']') + 1);
-    bool written = false;
-    for (Key& k : keys) {
-      // The name, then (after blanks) '=': not a longer key that starts alike.
-      const std::size_t after = std::string(k.name).size();
-      const std::size_t equals = trimmed.find_first_not_of(" \t", after);
-      if (!k.replaced && section == k.section && trimmed.rfind(k.name, 0) == 0 &&
-          equals != std::string::npos && trimmed[equals] == '=') {
-        out << k.note << "\n" << k.name << " = " << k.value << "\n";
-        k.replaced = true;
-        written = true;
-        break;
-      }
-    }
-    if (!written) out << line << "\n";
+  std::string text;
+  try {
+    text = model::edit_config_text(config_text, source, edits);
+  } catch (const model::ConfigError& e) {
+    throw std::invalid_argument(e.what());
   }
-  for (const Key& k : keys) {
-    if (!k.replaced) {
-      throw std::invalid_argument(source + ": no '" + k.name + " = …' line in its " + k.section +
-                                  " section to update (write the key on a line of its own)");
-    }
-  }
-  const std::string text = out.str();
+
   const model::GripperConfig check = model::parse_gripper_config(text, source + " (calibrated)");
   if (fit.modulus_fitted && std::fabs(check.material.youngs_modulus_mpa - std::stod(value)) > 1e-9)
     throw std::logic_error("calibrated config: the modulus did not round-trip");
-  if (fit.pulley_radius_fitted &&
-      std::fabs(check.rope.pulley_radius_mm - std::stod(keys.back().value)) > 1e-9)
+  if (fit.pulley_radius_fitted && std::fabs(check.rope.pulley_radius_mm - std::stod(radius)) > 1e-9)
     throw std::logic_error("calibrated config: the pulley radius did not round-trip");
   for (std::size_t f = 0; fit.per_finger_fitted && f < twin::kFingerCount; ++f) {
     if (std::fabs(check.material.finger_modulus_factors[f] - fit.finger_modulus_factors[f]) >

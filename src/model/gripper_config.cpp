@@ -2,6 +2,7 @@
 
 #include <toml++/toml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -387,6 +388,66 @@ GripperConfig parse_table(const toml::table& root, const std::string& source) {
 }
 
 }  // namespace
+
+std::string edit_config_text(std::string_view text, const std::string& source,
+                             const std::vector<ConfigEdit>& edits) {
+  toml::table root;
+  try {
+    root = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    throw ConfigError(source + line_of(e.source()) +
+                      ": not valid TOML: " + std::string(e.description()));
+  }
+  // toml++ gives lines and columns (1-based, columns in code points): back
+  // to byte offsets through the line starts and the UTF-8 lead bytes.
+  std::vector<std::size_t> line_start = {0};
+  for (std::size_t i = 0; i < text.size(); ++i)
+    if (text[i] == '\n') line_start.push_back(i + 1);
+  const auto offset_of = [&](const toml::source_position& p) -> std::size_t {
+    if (p.line == 0 || p.line > line_start.size()) return std::string_view::npos;
+    std::size_t at = line_start[p.line - 1];
+    for (toml::source_index column = 1; column < p.column && at < text.size(); ++column) {
+      ++at;
+      while (at < text.size() && (static_cast<unsigned char>(text[at]) & 0xC0u) == 0x80u) ++at;
+    }
+    return at;
+  };
+  struct Splice {
+    std::size_t from, to;  // bytes [from, to) become `with`
+    std::string with;
+    std::size_t order;  // notes at one line start keep the edits' order
+  };
+  std::vector<Splice> splices;
+  for (std::size_t k = 0; k < edits.size(); ++k) {
+    const ConfigEdit& e = edits[k];
+    const toml::node* n = root.at_path(e.path).node();
+    if (!n) throw ConfigError(source + ": no key " + e.path + " to set");
+    if (n->is_table())
+      throw ConfigError(source + ": " + e.path + " is a table, not a value to set");
+    const std::size_t from = offset_of(n->source().begin);
+    const std::size_t to = offset_of(n->source().end);
+    if (from == std::string_view::npos || to == std::string_view::npos || to < from)
+      throw ConfigError(source + ": cannot find where " + e.path + " is written");
+    splices.push_back({from, to, e.value_toml, k});
+    if (!e.note.empty()) {
+      const std::size_t line = line_start[n->source().begin.line - 1];
+      splices.push_back({line, line, e.note + "\n", k});
+    }
+  }
+  // From the end back, so that earlier offsets stay valid.
+  std::sort(splices.begin(), splices.end(), [](const Splice& a, const Splice& b) {
+    if (a.from != b.from) return a.from > b.from;
+    return a.order > b.order;
+  });
+  std::string out(text);
+  std::size_t limit = out.size();
+  for (const Splice& s : splices) {
+    if (s.to > limit) throw ConfigError(source + ": two edits of one value");
+    out.replace(s.from, s.to - s.from, s.with);
+    limit = s.from;
+  }
+  return out;
+}
 
 GripperConfig parse_gripper_config(std::string_view text, const std::string& source) {
   toml::table root;

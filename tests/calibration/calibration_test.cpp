@@ -275,14 +275,38 @@ TEST(Calibration, TheConfigTextKeepsItsCommentsAndRefusesAMissingKey) {
   EXPECT_NE(both.find("--fit-pulley-radius`: 1.0500 x the previous value"), std::string::npos);
   EXPECT_EQ(calibrated_config_text(text, "preset:paper", fit).find("pulley_radius_mm = 6.3"),
             std::string::npos);
-  const std::string inline_table = "material = { youngs_modulus_mpa = 35.0 }\n";
+  // However the key is written, its value is replaced in place and the rest
+  // is kept: here the finger factors as an array over several lines with a
+  // comment, and the modulus with a comment after it.
+  std::string spread(text);
+  const std::string factors_line = "finger_modulus_factors = [1.0, 1.0, 1.0]";
+  const std::size_t at = spread.find(factors_line);
+  ASSERT_NE(at, std::string::npos);
+  spread.replace(at, factors_line.size(),
+                 "finger_modulus_factors = [\n  1.0,  # the left finger\n  1.0,\n  1.0,\n]");
+  const std::string modulus_line = "youngs_modulus_mpa = 35.0";
+  const std::size_t m = spread.find(modulus_line);
+  ASSERT_NE(m, std::string::npos);
+  spread.insert(m + modulus_line.size(), "  # datasheet");
+  ModulusFit per_finger = fit;
+  per_finger.per_finger_fitted = true;
+  per_finger.finger_modulus_factors = {0.99, 1.02, 1.0};
+  per_finger.finger_modulus_factors_stderr = {0.01, 0.01, 0.01};
+  const std::string edited = calibrated_config_text(spread, "mine.toml", per_finger);
+  const model::GripperConfig edited_config = model::parse_gripper_config(edited, "t");
+  EXPECT_EQ(edited_config.material.youngs_modulus_mpa, 42.0);
+  EXPECT_EQ(edited_config.material.finger_modulus_factors[1], 1.02);
+  EXPECT_NE(edited.find("youngs_modulus_mpa = 42.0000  # datasheet"), std::string::npos);
+  EXPECT_NE(edited.find("finger_modulus_factors = [0.9900, 1.0200, 1.0000]\n"), std::string::npos);
+  EXPECT_EQ(edited.find("the left finger"), std::string::npos);  // it was inside the old value
+  // A key that is not there is named, and nothing is returned.
+  const std::string no_modulus = "[material]\nfinger_modulus_factors = [1.0, 1.0, 1.0]\n";
   EXPECT_THROW(
       {
         try {
-          calibrated_config_text(inline_table, "mine.toml", fit);
+          calibrated_config_text(no_modulus, "mine.toml", fit);
         } catch (const std::invalid_argument& e) {
-          EXPECT_NE(std::string(e.what()).find("mine.toml: no 'youngs_modulus_mpa"),
-                    std::string::npos);
+          EXPECT_EQ(std::string(e.what()), "mine.toml: no key material.youngs_modulus_mpa to set");
           throw;
         }
       },

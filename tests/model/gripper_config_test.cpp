@@ -262,5 +262,63 @@ TEST(GripperConfig, LoadsFromAFile) {
   EXPECT_EQ(c.source, path);
 }
 
+TEST(GripperConfig, AnEditReplacesTheValueWhereverAndHoweverItIsWritten) {
+  // Every way TOML allows: a plain key (with a comment after the value), a
+  // dotted key, an inline table with a non-ASCII string before the value,
+  // and an array over several lines.
+  const std::string text =
+      "# top\n"
+      "[material]\n"
+      "youngs_modulus_mpa = 35.0   # MPa, from the datasheet\n"
+      "finger_modulus_factors = [\n"
+      "  1.0,  # finger 1\n"
+      "  1.0,\n"
+      "  1.0,\n"
+      "]\n"
+      "[rope]\n"
+      "spring = { name = \"Federstahl \u00b5 \u00b0\", pulley_radius_mm = 6.0 } # µ\n"
+      "[twin]\n"
+      "drive.backlash_mm = 0.1\n";
+  const std::string out = edit_config_text(
+      text, "lab.toml",
+      {{"material.youngs_modulus_mpa", "31.5000", "# calibrated"},
+       {"material.finger_modulus_factors", "[0.9900, 1.0100, 1.0000]", "# per finger"},
+       {"rope.spring.pulley_radius_mm", "6.2500", ""},
+       {"twin.drive.backlash_mm", "0.2500", "# measured"}});
+  EXPECT_EQ(out,
+            "# top\n"
+            "[material]\n"
+            "# calibrated\n"
+            "youngs_modulus_mpa = 31.5000   # MPa, from the datasheet\n"
+            "# per finger\n"
+            "finger_modulus_factors = [0.9900, 1.0100, 1.0000]\n"
+            "[rope]\n"
+            "spring = { name = \"Federstahl \u00b5 \u00b0\", pulley_radius_mm = 6.2500 } # µ\n"
+            "[twin]\n"
+            "# measured\n"
+            "drive.backlash_mm = 0.2500\n");
+  // No edits: the text as it was.
+  EXPECT_EQ(edit_config_text(text, "lab.toml", {}), text);
+}
+
+TEST(GripperConfig, AnEditOfAKeyThatIsNotThereOrOfBrokenTomlIsRefused) {
+  const auto error_of_edit = [](const std::string& text, const std::string& path) {
+    try {
+      edit_config_text(text, "lab.toml", {{path, "1.0", ""}});
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error_of_edit("[material]\nyoungs = 1\n", "material.youngs_modulus_mpa"),
+            "lab.toml: no key material.youngs_modulus_mpa to set");
+  EXPECT_NE(error_of_edit("[material\n", "material.youngs_modulus_mpa")
+                .find("lab.toml:1: not valid TOML"),
+            std::string::npos);
+  // A table is no value to set (its region would swallow its keys).
+  EXPECT_EQ(error_of_edit("[material]\nyoungs_modulus_mpa = 1\n", "material"),
+            "lab.toml: material is a table, not a value to set");
+}
+
 }  // namespace
 }  // namespace ropegrip::model

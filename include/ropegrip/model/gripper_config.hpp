@@ -140,4 +140,22 @@ GripperConfig load_preset(std::string_view name);
 // Serialises a configuration back to TOML (all keys, no comments).
 std::string to_toml(const GripperConfig& config);
 
+// One key of a config text to set: its dotted path ("material.youngs_modulus_mpa"),
+// the new value as TOML ("30.5", "[1.0, 0.99, 1.01]") and a comment line put
+// above the key's line ("" for none).
+struct ConfigEdit {
+  std::string path;
+  std::string value_toml;
+  std::string note;
+};
+
+// The text with each key's value replaced where it stands, however it is
+// written (a line of its own, a dotted key, an inline table, an array over
+// several lines); everything else, comments included, is kept byte for byte.
+// ConfigError if the text is not TOML, a key is missing, or two edits
+// overlap. The result is not validated as a gripper config (the caller
+// parses it).
+std::string edit_config_text(std::string_view toml_text, const std::string& source,
+                             const std::vector<ConfigEdit>& edits);
+
 }  // namespace ropegrip::model
