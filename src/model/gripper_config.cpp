@@ -389,15 +389,22 @@ GripperConfig parse_table(const toml::table& root, const std::string& source) {
 
 }  // namespace
 
-std::string edit_config_text(std::string_view text, const std::string& source,
-                             const std::vector<ConfigEdit>& edits) {
-  toml::table root;
+namespace {
+
+toml::table parse_toml(std::string_view text, const std::string& source) {
   try {
-    root = toml::parse(text, source);
+    return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     throw ConfigError(source + line_of(e.source()) +
                       ": not valid TOML: " + std::string(e.description()));
   }
+}
+
+}  // namespace
+
+std::string edit_config_text(std::string_view text, const std::string& source,
+                             const std::vector<ConfigEdit>& edits) {
+  const toml::table root = parse_toml(text, source);
   // toml++ gives lines and columns (1-based, columns in code points): back
   // to byte offsets through the line starts and the UTF-8 lead bytes.
   std::vector<std::size_t> line_start = {0};
@@ -450,13 +457,7 @@ std::string edit_config_text(std::string_view text, const std::string& source,
 }
 
 GripperConfig parse_gripper_config(std::string_view text, const std::string& source) {
-  toml::table root;
-  try {
-    root = toml::parse(text, source);
-  } catch (const toml::parse_error& e) {
-    throw ConfigError(source + line_of(e.source()) +
-                      ": not valid TOML: " + std::string(e.description()));
-  }
+  const toml::table root = parse_toml(text, source);
   return parse_table(root, source);
 }
 
