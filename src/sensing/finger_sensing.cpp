@@ -960,6 +960,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
                                            const DriveTracker& drive, std::uint16_t adc_code,
                                            std::uint32_t time_us) {
   heavy_used_ = false;
+  heavy_work_ = FitWork::kNone;
   if (!has_first_) {
     has_first_ = true;
     first_code_ = adc_code;
@@ -1006,9 +1007,11 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   // else one pair of the object fit's sweep (docs/sensing.md §4, §7).
   if (heavy_allowed_ && fit_pending_) {
     heavy_used_ = fit_location(t);
+    heavy_work_ = heavy_used_ ? FitWork::kLocationFit : FitWork::kNone;
     fit_pending_ = false;
   } else if (heavy_allowed_ && object_turn_) {
     heavy_used_ = step_object_fit(t, drive.moving());
+    heavy_work_ = heavy_used_ ? FitWork::kObjectPair : FitWork::kNone;
   }
   out_.rope_counts = static_cast<float>(t.rope_sign) * smoothed_;
   out_.turn_since_contact_rad = angle - contact_angle_;
@@ -1070,6 +1073,7 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
   const bool waiting = fit_waiting_;
   fit_waiting_ = false;
   bool free = true;
+  last_fit_work_ = FitWork::kNone;
   for (int i = 0; i < kFingerCount; ++i) {
     FingerSensing& f = fingers_[i];
     f.object_turn_ = i == object_turn_ && !waiting;
@@ -1077,6 +1081,7 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
     f.finger_index_ = static_cast<std::uint8_t>(i);
     f.update(tables, derived_, drive_, adc_codes[i], time_us);
     free = free && !f.heavy_used_;
+    if (f.heavy_used_) last_fit_work_ = f.heavy_work_;
     fit_waiting_ = fit_waiting_ || f.fit_pending_;
   }
 }

@@ -437,11 +437,17 @@ TEST(GripperSensing, OneFitAnUpdateAndEveryFingerUpdatedOnceATick) {
   GripperSensing g;
   std::int32_t microsteps = 0;
   DriveTracker drive;
-  int late_ticks = 0;  // a finger's force more than 1 % off the lone finger's
+  int late_ticks = 0;                       // a finger's force more than 1 % off the lone finger's
+  int location_fits = 0, object_pairs = 0;  // as the update reports its heavy work
   for (int k = 0; k < 1400; ++k) {
     const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
     const std::uint16_t codes[kFingerCount] = {code, code, code};
     g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+    location_fits += g.last_fit_work() == FitWork::kLocationFit ? 1 : 0;
+    object_pairs += g.last_fit_work() == FitWork::kObjectPair ? 1 : 0;
+    if (!g.finger(0).contact) {
+      ASSERT_EQ(g.last_fit_work(), FitWork::kNone) << "tick " << k;
+    }
     const FingerReadout& ref = lone.readouts[static_cast<size_t>(k)];
     ASSERT_EQ(g.finger(0).model.force_n, ref.model.force_n) << "tick " << k;
     bool late = false;
@@ -453,6 +459,11 @@ TEST(GripperSensing, OneFitAnUpdateAndEveryFingerUpdatedOnceATick) {
     }
     late_ticks += late ? 1 : 0;
   }
+  // Each finger fits at its levels (a level or more each time), and sweeps
+  // every pair of columns at least once while holding.
+  EXPECT_GE(location_fits, kFingerCount * 2);
+  EXPECT_LE(location_fits, kFingerCount * (t.level_count - 1));
+  EXPECT_GE(object_pairs, kFingerCount * (t.column_count - 1));
   // Only the ticks a fit waits, a few at each of the levels.
   EXPECT_LT(late_ticks, 2 * t.level_count);
   EXPECT_GT(late_ticks, 0) << "the fits of fingers 2 and 3 should wait";

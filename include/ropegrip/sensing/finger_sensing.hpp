@@ -117,6 +117,10 @@ struct LineSmoother {
 
 class GripperSensing;
 
+// The heavy work an update ran besides the per-tick read-out (at most one
+// over the three fingers; docs/sensing.md §4, §7): for the cost reports.
+enum class FitWork : std::uint8_t { kNone = 0, kLocationFit, kObjectPair };
+
 class FingerSensing {
  public:
   void reset();
@@ -206,6 +210,7 @@ class FingerSensing {
   bool fit_pending_ = false;   // a new level asks for the location fit
   bool heavy_allowed_ = true;  // may run a fit this update (GripperSensing: one finger an update)
   bool heavy_used_ = false;    // ran one this update
+  FitWork heavy_work_ = FitWork::kNone;   // which
   std::int8_t object_pair_ = -1;          // next pair to fit; −1: no sweep running
   std::uint8_t object_sweep_levels_ = 0;  // levels the running sweep is for
   std::uint8_t object_swept_levels_ = 0;  // levels of the last finished sweep
@@ -234,6 +239,8 @@ class GripperSensing {
               const std::uint16_t (&adc_codes)[kFingerCount], std::uint32_t time_us);
   const FingerReadout& finger(int i) const { return fingers_[i].readout(); }
   const DriveTracker& drive() const { return drive_; }
+  // What the last update ran besides the read-outs.
+  FitWork last_fit_work() const { return last_fit_work_; }
 
  private:
   DriveTracker drive_;
@@ -243,6 +250,7 @@ class GripperSensing {
   FingerSensing::Derived derived_;
   std::uint8_t object_turn_ = 0;  // the finger whose turn it is at the object fit
   bool fit_waiting_ = false;      // a finger's location fit waits for this update
+  FitWork last_fit_work_ = FitWork::kNone;
 };
 
 }  // namespace ropegrip::sensing

@@ -199,6 +199,14 @@ CaseResult run_one(const Options& o, h::CaseKind kind, const model::GripperConfi
                     stats[k + "_updates"], stats[k + "_min"], stats[k + "_mean"],
                     stats[k + "_max"]);
       }
+      // The contact updates by the heavy work they ran (one at most an update).
+      for (const char* phase : {"contact_no_fit", "location_fit", "object_pair"}) {
+        const std::string k = phase;
+        if (stats[k + "_updates"] == 0) continue;
+        std::printf("          %-14s %5ld updates: min %ld / mean %ld / max %ld\n", phase,
+                    stats[k + "_updates"], stats[k + "_min"], stats[k + "_mean"],
+                    stats[k + "_max"]);
+      }
       std::printf(
           "        (SysTick counts %ld / %ld / %ld at %.2f instructions each, ±1 count; probe "
           "overhead %ld counts taken off; %ld windows cut by a SysTick wrap left out; a "

@@ -50,7 +50,17 @@ std::uint64_t now_counts() {
 // Sensing updates by what the gripper was doing (after the update): the
 // drive still (baseline, holding), moving with no finger in contact, and
 // with a contact (where the location fit runs when a new level is crossed).
-enum Phase : std::uint32_t { kStill = 0, kMoving = 1, kContact = 2, kPhases = 3 };
+// The contact updates again by the heavy work they ran: none, a location
+// fit, a pair of the object fit (sensing::FitWork).
+enum Phase : std::uint32_t {
+  kStill = 0,
+  kMoving = 1,
+  kContact = 2,
+  kContactReadOnly = 3,
+  kContactLocationFit = 4,
+  kContactObjectPair = 5,
+  kPhases = 6
+};
 
 // Zero-initialised, so in .bss (an object with a vtable pointer would put
 // its whole 1 KB in .data, and a copy of it in flash).
@@ -79,6 +89,18 @@ class SensingTimer final : public core::SensingProbe {
     bool contact = false;
     for (int i = 0; i < core::kFingerCount; ++i) contact = contact || s.finger(i).contact;
     g_phase[contact ? kContact : s.drive().moving() ? kMoving : kStill].add(counts);
+    if (!contact) return;
+    switch (s.last_fit_work()) {
+      case sensing::FitWork::kNone:
+        g_phase[kContactReadOnly].add(counts);
+        break;
+      case sensing::FitWork::kLocationFit:
+        g_phase[kContactLocationFit].add(counts);
+        break;
+      case sensing::FitWork::kObjectPair:
+        g_phase[kContactObjectPair].add(counts);
+        break;
+    }
   }
   std::uint32_t interrupted() const { return interrupted_; }
 
@@ -165,7 +187,8 @@ void report_and_exit(const HilFirmware& fw, std::uint32_t overhead, std::uint32_
        << " instructions_p99=" << instructions(h.percentile(99), overhead)
        << " instructions_max=" << instructions(h.max(), overhead);
   line.end();
-  const char* names[kPhases] = {"still", "moving", "contact"};
+  const char* names[kPhases] = {"still",          "moving",       "contact",
+                                "contact_no_fit", "location_fit", "object_pair"};
   for (std::uint32_t ph = 0; ph < kPhases; ++ph) {
     const CountRange& r = g_phase[ph];
     line << "ropegrip-qemu: stats " << names[ph] << "_updates=" << r.count() << " " << names[ph]
