@@ -405,9 +405,11 @@ toml::table parse_toml(std::string_view text, const std::string& source) {
 std::string edit_config_text(std::string_view text, const std::string& source,
                              const std::vector<ConfigEdit>& edits) {
   const toml::table root = parse_toml(text, source);
-  // toml++ gives lines and columns (1-based, columns in code points): back
-  // to byte offsets through the line starts and the UTF-8 lead bytes.
-  std::vector<std::size_t> line_start = {0};
+  // toml++ gives lines and columns (1-based, columns in code points, a
+  // UTF-8 byte-order mark not counted): back to byte offsets through the
+  // line starts and the UTF-8 lead bytes.
+  const bool bom = text.substr(0, 3) == "\xEF\xBB\xBF";
+  std::vector<std::size_t> line_start = {bom ? 3u : 0u};
   for (std::size_t i = 0; i < text.size(); ++i)
     if (text[i] == '\n') line_start.push_back(i + 1);
   const auto offset_of = [&](const toml::source_position& p) -> std::size_t {
@@ -422,14 +424,55 @@ std::string edit_config_text(std::string_view text, const std::string& source,
   struct Splice {
     std::size_t from, to;  // bytes [from, to) become `with`
     std::string with;
-    std::size_t order;  // notes at one line start keep the edits' order
+    std::size_t order;  // the edit's index; notes at one line start keep the edits' order
   };
   std::vector<Splice> splices;
   for (std::size_t k = 0; k < edits.size(); ++k) {
     const ConfigEdit& e = edits[k];
-    const toml::node* n = root.at_path(e.path).node();
-    if (!n) throw ConfigError(source + ": no key " + e.path + " to set");
-    if (n->is_table())
+    // The value must be one TOML value, and the note comment lines: neither
+    // may bring keys of its own into the file.
+    bool one_value = false;
+    try {
+      one_value = toml::parse("x = " + e.value_toml + "\n").size() == 1;
+    } catch (const toml::parse_error&) {
+      one_value = false;
+    }
+    if (!one_value)
+      throw ConfigError(source + ": the new value of " + e.path + " (" + e.value_toml +
+                        ") is not one TOML value");
+    for (std::size_t at = 0; !e.note.empty() && at != std::string::npos;) {
+      if (e.note[at] != '#')
+        throw ConfigError(source + ": the note for " + e.path +
+                          " must be comment lines, each starting with '#'");
+      at = e.note.find('\n', at);
+      if (at != std::string::npos) ++at;
+      if (at == e.note.size()) break;
+    }
+    // Walk the dotted path: the note goes above the statement that writes
+    // the value, the line of its last key in a table that is not inline (a
+    // value inside an inline table or an array may start lines below it).
+    const toml::table* parent = &root;
+    const toml::node* n = nullptr;
+    const toml::key* statement_key = nullptr;
+    for (std::size_t from = 0; from <= e.path.size();) {
+      const std::size_t dot = std::min(e.path.find('.', from), e.path.size());
+      const std::string part = e.path.substr(from, dot - from);
+      from = dot + 1;
+      if (!parent) {
+        n = nullptr;
+        break;
+      }
+      const auto it = parent->find(part);
+      if (it == parent->end()) {
+        n = nullptr;
+        break;
+      }
+      if (!parent->is_inline()) statement_key = &it->first;
+      n = &it->second;
+      parent = n->as_table();
+    }
+    if (!n || !statement_key) throw ConfigError(source + ": no key " + e.path + " to set");
+    if (n->is_table() || n->is_array_of_tables())
       throw ConfigError(source + ": " + e.path + " is a table, not a value to set");
     const std::size_t from = offset_of(n->source().begin);
     const std::size_t to = offset_of(n->source().end);
@@ -437,8 +480,19 @@ std::string edit_config_text(std::string_view text, const std::string& source,
       throw ConfigError(source + ": cannot find where " + e.path + " is written");
     splices.push_back({from, to, e.value_toml, k});
     if (!e.note.empty()) {
-      const std::size_t line = line_start[n->source().begin.line - 1];
-      splices.push_back({line, line, e.note + "\n", k});
+      const toml::source_index line = statement_key->source().begin.line;
+      if (line == 0 || line > line_start.size())
+        throw ConfigError(source + ": cannot find where " + e.path + " is written");
+      const std::size_t at = line_start[line - 1];
+      // The file's own line ending.
+      const std::size_t eol = text.find('\n', at);
+      const bool crlf = eol != std::string_view::npos && eol > at && text[eol - 1] == '\r';
+      std::string note = e.note;
+      if (crlf) {
+        for (std::size_t i = note.find('\n'); i != std::string::npos; i = note.find('\n', i + 2))
+          note.insert(i, 1, '\r');
+      }
+      splices.push_back({at, at, note + (crlf ? "\r\n" : "\n"), k});
     }
   }
   // From the end back, so that earlier offsets stay valid.
@@ -448,10 +502,15 @@ std::string edit_config_text(std::string_view text, const std::string& source,
   });
   std::string out(text);
   std::size_t limit = out.size();
+  std::size_t last = edits.size();
   for (const Splice& s : splices) {
-    if (s.to > limit) throw ConfigError(source + ": two edits of one value");
+    if (s.to > limit) {
+      throw ConfigError(source + ": the edits of " + edits[s.order].path + " and " +
+                        edits[last].path + " overlap");
+    }
     out.replace(s.from, s.to - s.from, s.with);
     limit = s.from;
+    last = s.order;
   }
   return out;
 }

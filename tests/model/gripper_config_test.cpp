@@ -301,6 +301,29 @@ TEST(GripperConfig, AnEditReplacesTheValueWhereverAndHoweverItIsWritten) {
   EXPECT_EQ(edit_config_text(text, "lab.toml", {}), text);
 }
 
+TEST(GripperConfig, AnEditsNoteGoesAboveTheStatementInTheFilesOwnLineEndings) {
+  // The value starts two lines below its statement (after a multi-line
+  // string): the note must not land inside the string.
+  const std::string text =
+      "rope = { name = \"\"\"a\nb\"\"\", pulley_radius_mm = 6.0 }\n"
+      "material = { factors = [1.0,\n  1.0], youngs = 30.0 }\n";
+  EXPECT_EQ(edit_config_text(text, "lab.toml",
+                             {{"rope.pulley_radius_mm", "6.5", "# n1"},
+                              {"material.factors", "[0.9, 1.1]", "# n2"},
+                              {"material.youngs", "31.0", "# n3"}}),
+            "# n1\n"
+            "rope = { name = \"\"\"a\nb\"\"\", pulley_radius_mm = 6.5 }\n"
+            "# n2\n# n3\n"
+            "material = { factors = [0.9, 1.1], youngs = 31.0 }\n");
+  // A byte-order mark: not counted in toml++'s columns, kept in front.
+  const std::string bom = "\xEF\xBB\xBFmaterial.youngs_modulus_mpa = 35.5\n";
+  EXPECT_EQ(edit_config_text(bom, "lab.toml", {{"material.youngs_modulus_mpa", "40.25", "# n"}}),
+            "\xEF\xBB\xBF# n\nmaterial.youngs_modulus_mpa = 40.25\n");
+  // CRLF lines: the note's lines end the same way.
+  EXPECT_EQ(edit_config_text("[rope]\r\nr = 1.0\r\n", "lab.toml", {{"rope.r", "2.0", "# a\n# b"}}),
+            "[rope]\r\n# a\r\n# b\r\nr = 2.0\r\n");
+}
+
 TEST(GripperConfig, AnEditOfAKeyThatIsNotThereOrOfBrokenTomlIsRefused) {
   const auto error_of_edit = [](const std::string& text, const std::string& path) {
     try {
@@ -315,9 +338,39 @@ TEST(GripperConfig, AnEditOfAKeyThatIsNotThereOrOfBrokenTomlIsRefused) {
   EXPECT_NE(error_of_edit("[material\n", "material.youngs_modulus_mpa")
                 .find("lab.toml:1: not valid TOML"),
             std::string::npos);
-  // A table is no value to set (its region would swallow its keys).
+  // A table is no value to set (its region would swallow its keys), nor an
+  // array of tables.
   EXPECT_EQ(error_of_edit("[material]\nyoungs_modulus_mpa = 1\n", "material"),
             "lab.toml: material is a table, not a value to set");
+  EXPECT_EQ(error_of_edit("[[fingers]]\na = 1\n[[fingers]]\na = 2\n", "fingers"),
+            "lab.toml: fingers is a table, not a value to set");
+  // Neither the value nor the note may bring keys of their own.
+  const std::string plain = "[rope]\nr = 1.0\n";
+  const auto refused = [&](const ConfigEdit& e) {
+    try {
+      edit_config_text(plain, "lab.toml", {e});
+    } catch (const ConfigError& error) {
+      return std::string(error.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(refused({"rope.r", "2\nb = 3", ""}),
+            "lab.toml: the new value of rope.r (2\nb = 3) is not one TOML value");
+  EXPECT_EQ(refused({"rope.r", "", ""}),
+            "lab.toml: the new value of rope.r () is not one TOML value");
+  EXPECT_EQ(refused({"rope.r", "2.0", "# fine\nb = 3"}),
+            "lab.toml: the note for rope.r must be comment lines, each starting with '#'");
+  // Two edits of one value are named.
+  EXPECT_EQ(
+      [&] {
+        try {
+          edit_config_text(plain, "lab.toml", {{"rope.r", "2.0", ""}, {"rope.r", "3.0", ""}});
+        } catch (const ConfigError& error) {
+          return std::string(error.what());
+        }
+        return std::string("no error");
+      }(),
+      "lab.toml: the edits of rope.r and rope.r overlap");
 }
 
 }  // namespace
