@@ -135,6 +135,7 @@ void LinkClient::send_hello() {
   hello.capabilities = 0;
   ++hellos_sent_;
   handshake_deadline_ms_ = clock_.elapsed() + options_.handshake_timeout_ms;
+  handshake_received_by_deadline_.reset();
   send(hello);
 }
 
@@ -256,9 +257,10 @@ std::optional<quint16> LinkClient::command(const Message& message, CommandKind k
   std::optional<quint16> tracked;
   const std::optional<quint16> seq = send(message, [&](quint16 next) {
     tracked = next;
-    pending_.insert(next,
-                    Pending{kind, clock_.elapsed() + timeout_ms,
-                            QStringLiteral("%1 (seq %2)").arg(describe_command(kind)).arg(next)});
+    pending_.insert(
+        next,
+        Pending{kind, clock_.elapsed() + timeout_ms,
+                QStringLiteral("%1 (seq %2)").arg(describe_command(kind)).arg(next), std::nullopt});
     if (also_before_write) also_before_write(next);
   });
   if (!seq) {
@@ -464,7 +466,7 @@ void LinkClient::emergency_stop() {
     emergency_sequence_ = next;
     pending_.insert(next,
                     Pending{CommandKind::kStop, clock_.elapsed() + options_.command_timeout_ms,
-                            QStringLiteral("emergency stop (seq %1)").arg(next)});
+                            QStringLiteral("emergency stop (seq %1)").arg(next), std::nullopt});
   });
   if (sent) {
     emit logMessage(
@@ -550,9 +552,20 @@ void LinkClient::on_nack(quint16 sequence, p::NackReason reason) {
       QStringLiteral("%1 refused by the device: %2").arg(it->what, describe_nack_reason(reason)));
 }
 
+bool LinkClient::caught_up_since_deadline(std::optional<std::uint64_t>* mark) const {
+  const std::uint64_t decoded = reader_.counters().bytes;
+  if (!*mark) {
+    const QIODevice* device = device_.data();
+    const qint64 backlog = device != nullptr ? device->bytesAvailable() : 0;
+    *mark = decoded + static_cast<std::uint64_t>(backlog > 0 ? backlog : 0);
+  }
+  return decoded >= **mark;
+}
+
 void LinkClient::on_tick() {
   const qint64 now = clock_.elapsed();
-  if (state_ == LinkState::kHandshaking && now >= handshake_deadline_ms_) {
+  if (state_ == LinkState::kHandshaking && now >= handshake_deadline_ms_ &&
+      caught_up_since_deadline(&handshake_received_by_deadline_)) {
     if (hellos_sent_ < options_.handshake_attempts) {
       send_hello();
     } else {
@@ -583,6 +596,7 @@ void LinkClient::on_tick() {
   for (quint16 seq : sequences) {
     const auto it = pending_.find(seq);
     if (it == pending_.end() || now < it->deadline_ms) continue;
+    if (!caught_up_since_deadline(&it->received_by_deadline)) continue;
     if (emergency_sequence_ && *emergency_sequence_ == seq) {
       pending_.erase(it);
       if (emergency_sent_ < options_.emergency_retries && device_) {

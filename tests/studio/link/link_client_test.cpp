@@ -22,6 +22,7 @@ namespace {
 namespace p = ropegrip::protocol;
 using testing::FakeDevice;
 using testing::FakeGripper;
+using testing::frame_of;
 
 LinkOptions fast_options() {
   LinkOptions o;
@@ -207,6 +208,32 @@ TEST(LinkClient, SendsAHeartbeatWhileConnected) {
   rig.connect_link();
   QTest::qWait(300);
   EXPECT_GE(rig.gripper.count(p::MessageType::kAck), 3);
+}
+
+TEST(LinkClient, AnAnswerTheReaderHasNotDecodedYetIsNoTimeout) {
+  // On a loaded machine the reader decodes behind the stream: an ack that
+  // arrived before the deadline but sits in the port's backlog must be read
+  // before the command is called unanswered (an emergency stop reported as
+  // unconfirmed would tell the user to cut the power for nothing).
+  Rig rig;
+  rig.connect_link();
+  rig.reply = [&](const p::Frame& f) {
+    rig.device.inject_quietly(frame_of(p::Ack{f.header.sequence}, 100));
+  };
+  QSignalSpy done(&rig.client, &LinkClient::commandFinished);
+  ASSERT_TRUE(rig.client.stop().has_value());
+  QTest::qWait(3 * fast_options().command_timeout_ms);  // the deadline passes, unread
+  EXPECT_EQ(done.count(), 0) << "timed out with the answer in the backlog";
+  rig.device.announce();
+  QTest::qWait(2 * 20);
+  ASSERT_EQ(done.count(), 1);
+  EXPECT_TRUE(done.at(0).at(2).toBool()) << done.at(0).at(3).toString().toStdString();
+  // Nothing in the backlog: the timeout comes as before.
+  rig.reply = [](const p::Frame&) {};
+  ASSERT_TRUE(rig.client.stop().has_value());
+  QTest::qWait(3 * fast_options().command_timeout_ms);
+  ASSERT_EQ(done.count(), 2);
+  EXPECT_FALSE(done.at(1).at(2).toBool());
 }
 
 // A FakeDevice that is a ThreadedTransport: the test plays its thread and

@@ -94,6 +94,10 @@ class FakeDevice : public QIODevice {
     incoming_.append(bytes);
     emit readyRead();
   }
+  // Bytes that arrived but are not announced yet (a reader that lags
+  // behind its port's buffer); announce() sends the readyRead.
+  void inject_quietly(const QByteArray& bytes) { incoming_.append(bytes); }
+  void announce() { emit readyRead(); }
   // The device vanishes: no more data (like a pty whose other end closed).
   void end() { emit readChannelFinished(); }
   // Make the host's writes fail (a port that stopped taking bytes).

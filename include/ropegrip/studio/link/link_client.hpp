@@ -146,6 +146,9 @@ class LinkClient : public QObject {
     CommandKind kind;
     qint64 deadline_ms;
     QString what;  // "stop (seq 12)"
+    // Past the deadline: the bytes received by then (decoded + backlog);
+    // the timeout counts once the reader has decoded that far.
+    std::optional<std::uint64_t> received_by_deadline;
   };
   struct Upload {
     bool active = false;
@@ -187,6 +190,10 @@ class LinkClient : public QObject {
   void on_ack(quint16 sequence);
   void on_nack(quint16 sequence, protocol::NackReason reason);
   void on_tick();
+  // A deadline passed: true once everything received by then is decoded
+  // (the reader may lag behind a fast stream; an answer in its backlog is
+  // no timeout). *mark keeps the byte count from the first call.
+  bool caught_up_since_deadline(std::optional<std::uint64_t>* mark) const;
   void fail_all(const QString& reason);
   void send_next_table_frame();
   void finish_upload(bool ok, const QString& message);
@@ -207,6 +214,7 @@ class LinkClient : public QObject {
   Upload upload_;
   int hellos_sent_ = 0;
   qint64 handshake_deadline_ms_ = 0;
+  std::optional<std::uint64_t> handshake_received_by_deadline_;
   qint64 next_heartbeat_ms_ = 0;
   std::optional<quint16> emergency_sequence_;
   int emergency_sent_ = 0;
