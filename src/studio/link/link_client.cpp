@@ -5,6 +5,7 @@
 #include <array>
 #include <cstring>
 
+#include "ropegrip/firmware/core/params.hpp"
 #include "ropegrip/sensing/sensing_tables.hpp"
 
 namespace ropegrip::studio::link {
@@ -330,6 +331,22 @@ std::optional<quint16> LinkClient::get_param(quint16 param_id) {
 }
 
 std::optional<quint16> LinkClient::set_param(quint16 param_id, float value) {
+  // The firmware faults after heartbeat_timeout_ms without a host frame,
+  // and this client beats every heartbeat_ms: a timeout within two beats
+  // would fault the gripper on the studio's own schedule.
+  const auto heartbeat_id =
+      static_cast<quint16>(ropegrip::firmware::core::ParamId::kHeartbeatTimeoutMs);
+  if (param_id == heartbeat_id && options_.heartbeat_ms > 0 && value > 0.0f &&
+      value < 2.0f * static_cast<float>(options_.heartbeat_ms)) {
+    last_error_ = QStringLiteral(
+                      "set_param: heartbeat_timeout_ms = %1 ms is below %2 ms, twice this "
+                      "studio's heartbeat (%3 ms): the gripper would fault between beats "
+                      "(0 turns the supervision off)")
+                      .arg(static_cast<double>(value))
+                      .arg(2 * options_.heartbeat_ms)
+                      .arg(options_.heartbeat_ms);
+    return std::nullopt;
+  }
   p::SetParam m;
   m.param_id = param_id;
   m.value = value;

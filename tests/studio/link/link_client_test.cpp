@@ -210,6 +210,25 @@ TEST(LinkClient, SendsAHeartbeatWhileConnected) {
   EXPECT_GE(rig.gripper.count(p::MessageType::kAck), 3);
 }
 
+TEST(LinkClient, RefusesAHeartbeatTimeoutTheStudiosOwnBeatWouldTrip) {
+  // fast_options() beats every 50 ms: a firmware timeout under 100 ms would
+  // fault the gripper between two beats. 0 (off) and 100 ms and up go out.
+  Rig rig;
+  rig.connect_link();
+  const quint16 heartbeat_timeout = 5;  // docs/protocol.md, parameters
+  EXPECT_FALSE(rig.client.set_param(heartbeat_timeout, 60.0f).has_value());
+  EXPECT_EQ(rig.client.last_error(),
+            QStringLiteral("set_param: heartbeat_timeout_ms = 60 ms is below 100 ms, twice this "
+                           "studio's heartbeat (50 ms): the gripper would fault between beats "
+                           "(0 turns the supervision off)"));
+  const int sent = rig.gripper.count(p::MessageType::kSetParam);
+  EXPECT_EQ(sent, 0);
+  EXPECT_TRUE(rig.client.set_param(heartbeat_timeout, 0.0f).has_value());
+  EXPECT_TRUE(rig.client.set_param(heartbeat_timeout, 100.0f).has_value());
+  EXPECT_TRUE(rig.client.set_param(4, 60.0f).has_value());  // another parameter: as it is
+  EXPECT_EQ(rig.gripper.count(p::MessageType::kSetParam), 3);
+}
+
 TEST(LinkClient, AnAnswerTheReaderHasNotDecodedYetIsNoTimeout) {
   // On a loaded machine the reader decodes behind the stream: an ack that
   // arrived before the deadline but sits in the port's backlog must be read
