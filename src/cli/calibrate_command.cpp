@@ -5,7 +5,6 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "commands.hpp"
 #include "ropegrip/calibration/calibration.hpp"
@@ -40,10 +39,7 @@ int run_calibrate(const CalibrateOptions& o) {
     if (o.source.config_path.empty()) {
       text = std::string(model::preset_text(o.source.preset_name));
     } else {
-      std::ifstream in(o.source.config_path);
-      std::ostringstream buffer;
-      buffer << in.rdbuf();
-      text = buffer.str();
+      text = model::read_config_text(o.source.config_path);
     }
     std::string calibrated;
     try {

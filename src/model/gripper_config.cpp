@@ -520,13 +520,17 @@ GripperConfig parse_gripper_config(std::string_view text, const std::string& sou
   return parse_table(root, source);
 }
 
-GripperConfig load_gripper_config(const std::string& path) {
+std::string read_config_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path + ": cannot open the configuration file");
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw ConfigError(path + ": cannot read the configuration file");
-  return parse_gripper_config(text.str(), path);
+  return text.str();
+}
+
+GripperConfig load_gripper_config(const std::string& path) {
+  return parse_gripper_config(read_config_text(path), path);
 }
 
 std::vector<std::string> preset_names() {

@@ -131,6 +131,9 @@ GripperConfig parse_gripper_config(std::string_view toml_text, const std::string
 
 // Reads and parses a file; a missing or unreadable file is a ConfigError.
 GripperConfig load_gripper_config(const std::string& path);
+// The file's text as it is (for an edit that keeps its comments); a
+// missing or unreadable file is a ConfigError.
+std::string read_config_text(const std::string& path);
 
 // Built-in presets: their commented TOML text, and the parsed configuration.
 std::vector<std::string> preset_names();

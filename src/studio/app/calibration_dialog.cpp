@@ -14,8 +14,6 @@
 #include <QtWidgets/QPushButton>
 #include <QtWidgets/QVBoxLayout>
 #include <exception>
-#include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -188,12 +186,7 @@ bool CalibrationDialog::start_fit(QString* why) {
             config_text = std::string(model::preset_text("paper"));
             config = model::load_preset("paper");
           } else {
-            std::ifstream in(config_path.toStdString());
-            if (!in)
-              throw std::invalid_argument(config_path.toStdString() + ": cannot read the file");
-            std::ostringstream buffer;
-            buffer << in.rdbuf();
-            config_text = buffer.str();
+            config_text = model::read_config_text(config_path.toStdString());
             config = model::parse_gripper_config(config_text, config_path.toStdString());
           }
           std::vector<calibration::RecordedGrasp> grasps;
