@@ -18,13 +18,7 @@ ThreadedSerialPort::ThreadedSerialPort(QObject* parent) : QIODevice(parent) {
 
 ThreadedSerialPort::~ThreadedSerialPort() {
   writable_ = false;
-  QMetaObject::invokeMethod(
-      worker_,
-      [w = worker_] {
-        w->stop_beating();
-        w->close();
-      },
-      Qt::BlockingQueuedConnection);
+  close_worker();
   thread_.quit();
   thread_.wait();
 }
@@ -52,6 +46,11 @@ void ThreadedSerialPort::close() {
   if (!isOpen()) return;
   writable_ = false;
   QIODevice::close();
+  close_worker();
+}
+
+void ThreadedSerialPort::close_worker() {
+  // Blocking: once this returns, the worker neither beats nor holds a port.
   QMetaObject::invokeMethod(
       worker_,
       [w = worker_] {

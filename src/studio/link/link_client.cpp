@@ -171,32 +171,48 @@ void LinkClient::device_lost(const QString& reason) {
   set_state(LinkState::kLost, reason);
 }
 
+namespace {
+
+// Encodes `message` under tx's next sequence number, takes the number (a
+// frame sent during the write gets the next one) and hands the bytes to
+// `write`. The caller holds tx.mutex when another thread sends too.
+template <class Tx, class Message, class Write>
+p::Status encode_next(Tx& tx, const Message& message, quint16* sequence, Write&& write) {
+  std::array<std::uint8_t, p::kMaxFrameBytes> frame{};
+  *sequence = tx.next_sequence;
+  const p::EncodeResult r = p::encode_message(message, *sequence, frame.data(), frame.size());
+  if (r.status != p::Status::kOk) return r.status;
+  ++tx.next_sequence;
+  write(reinterpret_cast<const char*>(frame.data()), static_cast<qint64>(r.size));
+  return p::Status::kOk;
+}
+
+}  // namespace
+
 template <class Message>
 std::optional<quint16> LinkClient::send(const Message& message, const BeforeWrite& before_write) {
   if (!device_) {
     last_error_ = QStringLiteral("not connected");
     return std::nullopt;
   }
-  std::array<std::uint8_t, p::kMaxFrameBytes> frame{};
   bool written = false;
   quint16 seq = 0;
+  p::Status status = p::Status::kOk;
   {
     // Only a threaded transport's heartbeat takes numbers on another
     // thread; a plain device may call back into send() during its write.
     std::unique_lock<std::mutex> lock(tx_->mutex, std::defer_lock);
     if (threaded_) lock.lock();
-    seq = tx_->next_sequence;
-    const p::EncodeResult r = p::encode_message(message, seq, frame.data(), frame.size());
-    if (r.status != p::Status::kOk) {
-      last_error_ =
-          QStringLiteral("the protocol refuses this message: %1").arg(describe_status(r.status));
-      return std::nullopt;
-    }
-    ++tx_->next_sequence;  // taken: a frame sent during the write gets the next one
-    if (before_write) before_write(seq);
-    const auto* bytes = reinterpret_cast<const char*>(frame.data());
-    const qint64 size = static_cast<qint64>(r.size);
-    written = threaded_ ? threaded_->queue_bytes(bytes, size) : device_->write(bytes, size) == size;
+    status = encode_next(*tx_, message, &seq, [&](const char* bytes, qint64 size) {
+      if (before_write) before_write(seq);
+      written =
+          threaded_ ? threaded_->queue_bytes(bytes, size) : device_->write(bytes, size) == size;
+    });
+  }
+  if (status != p::Status::kOk) {
+    last_error_ =
+        QStringLiteral("the protocol refuses this message: %1").arg(describe_status(status));
+    return std::nullopt;
   }
   if (!written) {
     last_error_ = QStringLiteral("cannot write to the device: %1")
@@ -226,19 +242,30 @@ void LinkClient::start_threaded_heartbeat() {
   threaded_->start_heartbeat(
       [tx = tx_, transport = threaded_] {
         if (tx->clock.elapsed() > tx->lease_until_ms.load()) return;  // our thread hangs
-        const p::Ack beat = heartbeat_of(*tx);
-        std::array<std::uint8_t, p::kMaxFrameBytes> frame{};
         const std::lock_guard<std::mutex> lock(tx->mutex);
-        const p::EncodeResult r =
-            p::encode_message(beat, tx->next_sequence, frame.data(), frame.size());
-        if (r.status != p::Status::kOk) return;
-        if (!transport->queue_bytes(reinterpret_cast<const char*>(frame.data()),
-                                    static_cast<qint64>(r.size)))
-          return;  // closed: the client hears of it from the port
-        ++tx->next_sequence;
-        ++tx->heartbeats;
+        quint16 seq = 0;
+        // A closed transport refuses the bytes: the client hears of it from the port.
+        encode_next(*tx, heartbeat_of(*tx), &seq, [&](const char* bytes, qint64 size) {
+          if (transport->queue_bytes(bytes, size)) ++tx->heartbeats;
+        });
       },
       options_.heartbeat_ms);
+}
+
+template <class Message>
+std::optional<quint16> LinkClient::send_tracked(const Message& message, CommandKind kind,
+                                                int timeout_ms, const QString& what,
+                                                const BeforeWrite& also_before_write) {
+  // Tracked before the write: a device (or a loopback) may answer at once.
+  std::optional<quint16> tracked;
+  const std::optional<quint16> seq = send(message, [&](quint16 next) {
+    tracked = next;
+    pending_.insert(next, Pending{kind, clock_.elapsed() + timeout_ms,
+                                  QStringLiteral("%1 (seq %2)").arg(what).arg(next), std::nullopt});
+    if (also_before_write) also_before_write(next);
+  });
+  if (!seq && tracked) pending_.remove(*tracked);
+  return seq;
 }
 
 template <class Message>
@@ -254,21 +281,9 @@ std::optional<quint16> LinkClient::command(const Message& message, CommandKind k
                       .arg(describe_command(kind));
     return std::nullopt;
   }
-  // Tracked before the write: a device (or a loopback) may answer at once.
-  std::optional<quint16> tracked;
-  const std::optional<quint16> seq = send(message, [&](quint16 next) {
-    tracked = next;
-    pending_.insert(
-        next,
-        Pending{kind, clock_.elapsed() + timeout_ms,
-                QStringLiteral("%1 (seq %2)").arg(describe_command(kind)).arg(next), std::nullopt});
-    if (also_before_write) also_before_write(next);
-  });
-  if (!seq) {
-    if (tracked) pending_.remove(*tracked);
-    last_error_ = QStringLiteral("%1: %2").arg(describe_command(kind), last_error_);
-    return std::nullopt;
-  }
+  const std::optional<quint16> seq =
+      send_tracked(message, kind, timeout_ms, describe_command(kind), also_before_write);
+  if (!seq) last_error_ = QStringLiteral("%1: %2").arg(describe_command(kind), last_error_);
   return seq;
 }
 
@@ -477,19 +492,13 @@ void LinkClient::emergency_stop() {
   ++emergency_sent_;
   // Tracked before the write (the ack may come at once); sent whatever the
   // link state (a handshake may still be running).
-  std::optional<quint16> tracked;
-  const std::optional<quint16> sent = send(p::Stop{}, [&](quint16 next) {
-    tracked = next;
-    emergency_sequence_ = next;
-    pending_.insert(next,
-                    Pending{CommandKind::kStop, clock_.elapsed() + options_.command_timeout_ms,
-                            QStringLiteral("emergency stop (seq %1)").arg(next), std::nullopt});
-  });
+  const std::optional<quint16> sent = send_tracked(
+      p::Stop{}, CommandKind::kStop, options_.command_timeout_ms, QStringLiteral("emergency stop"),
+      [this](quint16 next) { emergency_sequence_ = next; });
   if (sent) {
     emit logMessage(
         QStringLiteral("EMERGENCY STOP sent (seq %1, attempt %2)").arg(*sent).arg(emergency_sent_));
   } else {
-    if (tracked) pending_.remove(*tracked);
     if (!emergency_sequence_) return;  // device_lost() has reported it
     emergency_sequence_.reset();
     emit emergencyStopFinished(

@@ -60,6 +60,7 @@ class ThreadedSerialPort : public QIODevice, public link::ThreadedTransport {
  private:
   friend class SerialWorker;
   void deliver(const QByteArray& bytes);  // worker thread
+  void close_worker();
 
   QThread thread_;
   SerialWorker* worker_ = nullptr;

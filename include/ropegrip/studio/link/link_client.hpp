@@ -176,6 +176,11 @@ class LinkClient : public QObject {
 
   template <class Message>
   std::optional<quint16> send(const Message& message, const BeforeWrite& before_write = {});
+  // send() with the frame tracked in pending_ under `what` ("stop (seq 12)")
+  // until its ack, nack or timeout; untracked again if it was not sent.
+  template <class Message>
+  std::optional<quint16> send_tracked(const Message& message, CommandKind kind, int timeout_ms,
+                                      const QString& what, const BeforeWrite& also_before_write);
   template <class Message>
   std::optional<quint16> command(const Message& message, CommandKind kind, int timeout_ms,
                                  const BeforeWrite& also_before_write = {});
