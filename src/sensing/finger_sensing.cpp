@@ -750,22 +750,85 @@ void FingerSensing::prepare_readout(const SensingTables& t, int below) {
   readout_first_ = static_cast<std::int8_t>(a);
 }
 
+bool FingerSensing::onset_window(const SensingTables& t, OnsetWindow* window) const {
+  // The location fit with one datum: the wide line's slope now, read as the
+  // turn that reaches the first level, level_counts[0] / slope. Each column
+  // tabulates that turn (rotation[j][0]). The slope's standard error is the
+  // reading noise over √(weight · spread of the line's angles); a column is
+  // in the window if its turn is within twice that (and 3 % for the model)
+  // of the slope's turn. A line through fewer readings is mostly noise (as
+  // for the levels): no window.
+  if (wide_.weight < 4.0f || !(slope_ > 0.0f) || !(wide_.cxx > 0.0f)) return false;
+  // The segment of the tables the signal is on: onset to level 0, or level 0 to 1.
+  const bool second = smoothed_ >= t.level_counts[0] && t.level_count >= 2;
+  const float rise = second ? t.level_counts[1] - t.level_counts[0] : t.level_counts[0];
+  const float turn = rise / (slope_ * kRotationScale);  // rotation units
+  window->second = second;
+  const float sigma_slope = t.noise_counts / std::sqrt(wide_.weight * wide_.cxx);
+  const float half = turn * (2.0f * sigma_slope / slope_ + 0.03f);
+  if (!(half < 65536.0f)) return false;  // wider than any table: no information yet
+  // Whole units, so that the columns are tested in integers (no float on
+  // the MCU per column); every table turn is within ±32768 units.
+  window->low = static_cast<std::int32_t>(clampf(std::ceil(turn - half), -65536.0f, 65536.0f));
+  window->high = static_cast<std::int32_t>(clampf(std::floor(turn + half), -65536.0f, 65536.0f));
+  const std::int32_t reach = static_cast<std::int32_t>(clampf(std::ceil(turn), 0.0f, 65536.0f));
+  // The columns' turns grow along the flank (nearly monotone: flat over
+  // 45–54 mm on the paper finger, docs/sensing.md §5): the first column
+  // that reaches the turn and the one before bracket it.
+  int before = -1;
+  for (int j = 0; j < t.column_count; ++j) {
+    if (t.column_levels[j] < (second ? 2 : 1)) continue;  // no response tabulated
+    const std::int32_t rj = second ? t.rotation[j][1] - t.rotation[j][0] : t.rotation[j][0];
+    if (rj >= reach) {
+      const float r = static_cast<float>(rj);
+      if (before < 0) {
+        window->column = static_cast<float>(j);
+      } else {
+        const float rb = static_cast<float>(second ? t.rotation[before][1] - t.rotation[before][0]
+                                                   : t.rotation[before][0]);
+        const float u = r > rb ? (turn - rb) / (r - rb) : 1.0f;
+        window->column = static_cast<float>(before) + u * static_cast<float>(j - before);
+      }
+      return true;
+    }
+    before = j;
+  }
+  if (before < 0) return false;
+  window->column = static_cast<float>(before);  // beyond every column: the last with a response
+  return true;
+}
+
 void FingerSensing::estimate_model(const SensingTables& t) {
   ContactEstimate& e = out_.model;
   e.flags = fitted_ ? kFlagNone : kFlagLocationPending;
   LevelPoint lp(t, smoothed_);
   float force = 0.0f, position = 0.0f;
   if (!fitted_) {
-    // Before the fit (a few readings after contact) every column is as
-    // likely: their mean force errs less than any single guess. Columns on
-    // the same quadratic share its weights, so their table forces are
-    // summed in integers first.
+    // Before the fit: the columns whose onset matches the signal's slope so
+    // far, within its uncertainty (all of them in the first readings, when
+    // the slope is not known yet); their mean force errs less than any
+    // single guess among them (docs/sensing.md §4). Columns on the same
+    // quadratic share its weights, so their table forces are summed in
+    // integers first.
+    OnsetWindow window;
+    const bool windowed = onset_window(t, &window);
     const int last = t.column_count - 1;
     std::int32_t sum[2][3] = {};
     std::int32_t sum0 = 0;  // below the first level
     float others = 0.0f;
+    int included = 0;
+    int first_in = last, last_in = 0;
     for (int j = 0; j <= last; ++j) {
       const int levels = t.column_levels[j];
+      if (windowed) {
+        if (levels < (window.second ? 2 : 1)) continue;
+        const std::int32_t rj =
+            window.second ? t.rotation[j][1] - t.rotation[j][0] : t.rotation[j][0];
+        if (rj < window.low || rj > window.high) continue;
+      }
+      ++included;
+      first_in = j < first_in ? j : first_in;
+      last_in = j;
       const int k = lp.below < levels ? lp.below : levels;
       const std::int16_t* f = t.force[j];
       if (levels >= 1 && k == 0) {
@@ -794,19 +857,31 @@ void FingerSensing::estimate_model(const SensingTables& t) {
                      (w[0] * static_cast<float>(sum[i][0]) + w[1] * static_cast<float>(sum[i][1]) +
                       w[2] * static_cast<float>(sum[i][2]));
     }
-    force = total_force / static_cast<float>(t.column_count);
-    // Column 0 (u = 0) sets the flag; the prior column the position.
+    // Column 0 (u = 0) sets the flag.
     const int levels0 = t.column_levels[0];
     if (levels0 == 0 || lp.below >= levels0) e.flags |= kFlagBeyondTable;
-    const int h = static_cast<int>(column_ + 0.5f);
-    if (h >= 0 && h <= last) {
-      const int j = h < last ? h : last - 1;
-      const float u = static_cast<float>(h - j);
-      float f0 = 0.0f, p0 = 0.0f, f1 = 0.0f, p1 = 0.0f;
-      bool beyond0 = false, beyond1 = false;
-      column_response(t, lp, j, &f0, &p0, &beyond0);
-      column_response(t, lp, j + 1, &f1, &p1, &beyond1);
-      position = lerp(p0, p1, u);
+    // The position: the prior column's, or the window's column nearest it;
+    // a window between two columns reads the pair bracketing its centre,
+    // force and position.
+    float column = column_;
+    if (windowed) {
+      column = included > 0
+                   ? clampf(column_, static_cast<float>(first_in), static_cast<float>(last_in))
+                   : window.column;
+    }
+    const int c = windowed ? static_cast<int>(column) : static_cast<int>(column + 0.5f);
+    const int j = c < last ? c : last - 1;
+    const float u = windowed ? column - static_cast<float>(j) : static_cast<float>(c - j);
+    float f0 = 0.0f, p0 = 0.0f, f1 = 0.0f, p1 = 0.0f;
+    bool beyond0 = false, beyond1 = false;
+    column_response(t, lp, j, &f0, &p0, &beyond0);
+    column_response(t, lp, j + 1, &f1, &p1, &beyond1);
+    position = lerp(p0, p1, u);
+    if (included > 0) {
+      force = total_force / static_cast<float>(included);
+    } else {
+      force = lerp(f0, f1, u);
+      if ((u < 1.0f && beyond0) || (u > 0.0f && beyond1)) e.flags |= kFlagBeyondTable;
     }
   } else if (prepare_readout(t, lp.below), readout_first_ >= 0) {
     // One quadratic for every hypothesis: no column look-up on this tick.

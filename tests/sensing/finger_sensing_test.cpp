@@ -408,6 +408,54 @@ TEST(FingerSensing, PastTheTableTheForceGrowsStraightAndIsFlagged) {
   EXPECT_NEAR(end.model.force_n, end.rope_counts / kCountsPerN[2], 0.03f * end.model.force_n);
 }
 
+// Before the fit (fewer than two levels) the signal's slope picks the
+// columns once it is known well enough (docs/sensing.md §4): on a stream of
+// column 0 or 2, neither the prior, the last pending readings are that
+// column's, where the mean over the columns reads 28 % low (column 0) or
+// 44 % high (column 2).
+TEST(FingerSensing, WhilePendingTheSlopeChoosesTheColumns) {
+  const SensingTables t = synthetic_tables();
+  for (int j : {0, 2}) {
+    Stream s;
+    s.noise = 0.0f;
+    s.slope = kSlope[j];
+    const StreamRun r = feed(t, s, 3000);
+    const int detected = first_contact(r);
+    ASSERT_GT(detected, 0);
+    size_t end = static_cast<size_t>(detected);
+    while (end < r.readouts.size() && (r.readouts[end].model.flags & kFlagLocationPending)) ++end;
+    ASSERT_GT(end, static_cast<size_t>(detected) + 10) << "column " << j;
+    for (size_t k = end - 5; k < end; ++k) {
+      const FingerReadout& o = r.readouts[k];
+      const float truth = o.rope_counts / kCountsPerN[j];
+      EXPECT_NEAR(o.model.force_n, truth, 0.03f * truth) << "column " << j << " tick " << k;
+      EXPECT_NEAR(o.model.position_s_mm, t.column_s_mm[j] - 0.05f * o.rope_counts, 1.0f)
+          << "column " << j << " tick " << k;
+    }
+  }
+}
+
+// With noise the slope is uncertain for a while: the window holds more
+// columns, and the force stays between the columns' readings.
+TEST(FingerSensing, WhilePendingANoisySlopeWidensTheWindow) {
+  const SensingTables t = synthetic_tables();
+  Stream s;
+  s.slope = kSlope[2];
+  s.noise = 0.5f;
+  const StreamRun r = feed(t, s, 3000);
+  const int detected = first_contact(r);
+  ASSERT_GT(detected, 0);
+  for (size_t k = static_cast<size_t>(detected); k < r.readouts.size(); ++k) {
+    const FingerReadout& o = r.readouts[k];
+    if (!(o.model.flags & kFlagLocationPending)) break;
+    // Between column 2's reading and column 0's (the stiffest per count).
+    const float m = std::fabs(o.rope_counts);
+    ASSERT_TRUE(std::isfinite(o.model.force_n));
+    EXPECT_LE(o.model.force_n, 1.03f * m / kCountsPerN[0] + 0.01f) << "tick " << k;
+    EXPECT_GE(o.model.force_n + 0.01f, 0.97f * m / kCountsPerN[2]) << "tick " << k;
+  }
+}
+
 TEST(FingerSensing, WhilePendingThePositionIsTheNearestColumns) {
   SensingTables t = synthetic_tables();
   t.nodes[t.prior_node_index].s_mm = 30.0f;  // halfway between columns at 20 and 40 mm
@@ -437,7 +485,9 @@ TEST(GripperSensing, OneFitAnUpdateAndEveryFingerUpdatedOnceATick) {
   GripperSensing g;
   std::int32_t microsteps = 0;
   DriveTracker drive;
-  int late_ticks = 0;                       // a finger's force more than 1 % off the lone finger's
+  // A finger whose fit waits: its estimate's flags or its force (more than
+  // 1 %) differ from the lone finger's.
+  int late_ticks = 0;
   int location_fits = 0, object_pairs = 0;  // as the update reports its heavy work
   for (int k = 0; k < 1400; ++k) {
     const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
@@ -454,8 +504,9 @@ TEST(GripperSensing, OneFitAnUpdateAndEveryFingerUpdatedOnceATick) {
     for (int i = 0; i < kFingerCount; ++i) {
       ASSERT_EQ(g.finger(i).rope_counts, ref.rope_counts) << "tick " << k << " finger " << i;
       ASSERT_EQ(g.finger(i).contact, ref.contact) << "tick " << k << " finger " << i;
-      late = late || std::fabs(g.finger(i).model.force_n - ref.model.force_n) >
-                         0.01f * std::fabs(ref.model.force_n);
+      late = late || g.finger(i).model.flags != ref.model.flags ||
+             std::fabs(g.finger(i).model.force_n - ref.model.force_n) >
+                 0.01f * std::fabs(ref.model.force_n);
     }
     late_ticks += late ? 1 : 0;
   }

@@ -156,6 +156,15 @@ class FingerSensing {
   void record_levels(const SensingTables& t, float angle);
   bool fit_location(const SensingTables& t);                        // false: nothing to fit
   bool step_object_fit(const SensingTables& t, bool drive_moving);  // true: fitted a pair
+  // Before the fit: the onset turns (rotation units) the signal's slope so
+  // far allows, and the first-contact position (column units) its value
+  // alone gives; false while the line is too short to have a slope.
+  struct OnsetWindow {
+    std::int32_t low = 0, high = 0;  // rotation units, inclusive
+    float column = 0.0f;
+    bool second = false;  // the turns are those from level 0 to level 1
+  };
+  bool onset_window(const SensingTables& t, OnsetWindow* window) const;
   void estimate_model(const SensingTables& t);
   void prepare_readout(const SensingTables& t, int below);
   void estimate_paper(const SensingTables& t, const Derived& d, float angle);
