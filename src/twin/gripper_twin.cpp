@@ -325,13 +325,17 @@ void TrapezoidMove::stop_soon() {
 }
 
 long TrapezoidMove::advance(double dt, long target) {
+  // As the firmware's TrapezoidProfile (src/firmware/core/motion_profile.cpp):
+  // at most the speed from which it stops in the distance left, stepping
+  // down by a·dt a tick, this tick's step included.
   const double remaining = static_cast<double>(target) - position_;
-  const double braking = speed_ * speed_ / (2.0 * acceleration_);
-  if (stopping_ || remaining <= braking) {
-    speed_ = std::max(0.0, speed_ - acceleration_ * dt);
-  } else {
-    speed_ = std::min(max_speed_, speed_ + acceleration_ * dt);
+  const double dv = acceleration_ * dt;
+  double want = 0.0;
+  if (!stopping_ && remaining > 0.0) {
+    const double half = 0.5 * dv;
+    want = std::min(max_speed_, std::sqrt(half * half + 2.0 * acceleration_ * remaining) - half);
   }
+  speed_ = speed_ < want ? std::min(want, speed_ + dv) : std::max(want, speed_ - dv);
   position_ = std::min(position_ + speed_ * dt, static_cast<double>(target));
   if (position_ >= target) speed_ = 0.0;
   return position();

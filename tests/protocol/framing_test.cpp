@@ -252,9 +252,16 @@ TEST(FrameDecoder, SequenceGapsCountDroppedFramesAcrossTheWrap) {
   EXPECT_EQ(c.sequence_gaps, 2u);      // 65531 → 65534, 1 → 5
   EXPECT_EQ(c.dropped_frames, 5u);     // 2 + 3
   EXPECT_EQ(c.sequence_restarts, 1u);  // 6 → 2
-  d.decoder.restart_sequence();
-  d.feed(good_frame(100));
+  // The peer restarts at 0 (its hello): the decoder is told so; 1 follows
+  // without a gap, 50 is one of 48.
+  d.feed(good_frame(0));
+  EXPECT_EQ(c.sequence_restarts, 2u);  // 3 → 0
+  d.decoder.restart_sequence(0);
+  d.feed(good_frame(1));
   EXPECT_EQ(c.sequence_gaps, 2u);
+  d.feed(good_frame(50));
+  EXPECT_EQ(c.sequence_gaps, 3u);
+  EXPECT_EQ(c.dropped_frames, 5u + 48u);
   d.decoder.reset_counters();
   EXPECT_EQ(d.decoder.counters().frames, 0u);
 }

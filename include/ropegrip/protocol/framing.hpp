@@ -152,8 +152,13 @@ class FrameDecoder {
   const Frame& frame() const { return frame_; }
   const DecoderCounters& counters() const { return counters_; }
   void reset_counters() { counters_ = {}; }
-  // Forget the sequence baseline (e.g. after a hello from a restarted peer).
-  void restart_sequence() { have_sequence_ = false; }
+  // The peer (re)started its numbering at the frame just decoded (e.g. a
+  // hello): the next frame should carry `sequence` + 1, and a gap after it
+  // counts as one.
+  void restart_sequence(std::uint16_t sequence) {
+    have_sequence_ = true;
+    next_sequence_ = static_cast<std::uint16_t>(sequence + 1);
+  }
   // Drop a partial frame and wait for the next delimiter, as after
   // construction (e.g. after the link was reopened).
   void reset_frame();

@@ -87,18 +87,53 @@ void CoreLink::poll(int max_bytes) {
   }
 }
 
+namespace {
+
+// Frames only a host sends (docs/protocol.md §4, direction H or both). A
+// device's own types coming back (a loopback, a half-duplex line, another
+// device) prove nothing about a host, and neither do the plant's samples.
+bool from_a_host(p::MessageType type) {
+  switch (type) {
+    case p::MessageType::kHello:
+    case p::MessageType::kStartGrasp:
+    case p::MessageType::kStop:
+    case p::MessageType::kOpen:
+    case p::MessageType::kGetParam:
+    case p::MessageType::kSetParam:
+    case p::MessageType::kTableChunk:
+    case p::MessageType::kTableCommit:
+    case p::MessageType::kClearFault:
+    case p::MessageType::kAck:
+    case p::MessageType::kNack:
+      return true;
+    default:
+      return false;
+  }
+}
+
+}  // namespace
+
 void CoreLink::handle(const p::Frame& frame) {
-  // The plant's samples (HIL) are not the host: they prove nothing about the link.
-  if (frame.header.type != p::MessageType::kHilSensorSample) core_.heartbeat();
   const std::uint16_t seq = frame.header.sequence;
-  switch (frame.header.type) {
-    case p::MessageType::kHello: {
-      p::Hello in;
-      if (!decode_or_nack(frame, &in)) return;
-      decoder_.restart_sequence();
-      send_hello();
+  if (frame.header.type == p::MessageType::kHello) {
+    p::Hello in;
+    if (!decode_or_nack(frame, &in)) return;
+    // A hello with capabilities is a device's (ours echoed, or another's):
+    // answering it would ping-pong hellos over a loopback. A host's has none.
+    if (in.capabilities != 0) return;
+    if (in.protocol_version != p::kProtocolVersion) {
+      send_nack(seq, p::NackReason::kBadValue);
       return;
     }
+    core_.heartbeat();
+    decoder_.restart_sequence(seq);  // the host (re)started at this number
+    send_hello();
+    return;
+  }
+  if (from_a_host(frame.header.type)) core_.heartbeat();
+  switch (frame.header.type) {
+    case p::MessageType::kHello:  // above
+      return;
     case p::MessageType::kStartGrasp: {
       p::StartGrasp m;
       if (!decode_or_nack(frame, &m)) return;
@@ -183,6 +218,8 @@ void CoreLink::handle_param(const p::Frame& frame) {
   }
   p::SetParam m;
   if (!decode_or_nack(frame, &m)) return;
+  // The link's own telemetry period: in any state (it changes what the
+  // device sends, not what it does; docs/protocol.md §4).
   if (static_cast<ParamId>(m.param_id) == ParamId::kTelemetryEveryTicks) {
     const ParamInfo* info = find_param(m.param_id);
     if (info == nullptr || m.value < info->min || m.value > info->max ||

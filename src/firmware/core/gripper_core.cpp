@@ -42,6 +42,8 @@ const char* to_string(FaultCode code) {
       return "bad params";
     case FaultCode::kHomingFailed:
       return "homing failed";
+    case FaultCode::kHomingStopped:
+      return "homing stopped";
   }
   return "?";
 }
@@ -67,15 +69,19 @@ bool EventRing::pop(Event* out) {
 GripperCore::GripperCore(Hal& hal, const CoreParams& params) : hal_(hal), params_(params) {}
 
 bool GripperCore::params_ok() const {
-  return params_.max_travel_microsteps > 0 && std::isfinite(params_.control_period_s) &&
-         params_.control_period_s > 0.0f && std::isfinite(params_.max_speed_steps_per_s) &&
-         params_.max_speed_steps_per_s > 0.0f && std::isfinite(params_.acceleration_steps_per_s2) &&
-         params_.acceleration_steps_per_s2 > 0.0f &&
-         std::isfinite(params_.homing_speed_steps_per_s) &&
-         params_.homing_speed_steps_per_s > 0.0f && params_.force_tolerance_fraction > 0.0f &&
-         params_.force_tolerance_fraction < 1.0f && params_.force_settle_time_s > 0.0f &&
-         std::isfinite(params_.force_settle_time_s) && params_.force_approach_gain > 0.0f &&
-         params_.force_approach_gain <= 1.0f;
+  // Every parameter the link can read within the range it may be set to
+  // (params.hpp): a port's boot values pass the same checks as set_param's
+  // (a heartbeat timeout past 600 s would wrap the µs comparison).
+  for (const ParamInfo& info : kParams) {
+    float value = 0.0f;
+    if (info.id == ParamId::kMicrostepsPerMm ||
+        get_param(static_cast<std::uint16_t>(info.id), &value) != ParamResult::kOk)
+      continue;  // the tables', or the link's own
+    if (!std::isfinite(value) || value < info.min || value > info.max ||
+        (info.integer && std::floor(value) != value))
+      return false;
+  }
+  return params_.control_period_s > 0.0f;
 }
 
 std::uint16_t GripperCore::baseline_ticks() const {
@@ -241,6 +247,16 @@ void GripperCore::tick() {
   }
   const std::int32_t here = profile_.position();
   if (state_ == State::kHoming) {
+    if (stop_requested_) {
+      // Stopped on request: decelerate, then fault (the drive is not homed;
+      // clear_fault searches again).
+      if (profile_.still()) {
+        enter_fault(FaultCode::kHomingStopped, kNoFinger, now);
+        return;
+      }
+      command(profile_.advance(here));
+      return;
+    }
     std::int32_t goal = here;
     const std::int32_t search_end = homing_from_ - homing_search_microsteps(params_);
     if (here <= search_end && profile_.still()) {
@@ -265,7 +281,12 @@ void GripperCore::tick() {
     case State::kFault:
       break;
     case State::kHolding:
-      if (mode_ == GraspMode::kForceControl && !stop_requested_) goal = regulate_force(here, now);
+      if (stop_requested_) {
+        // A stop while the force control moves: decelerate to a standstill.
+        if (!profile_.still()) goal = profile_.advance(here);
+      } else if (mode_ == GraspMode::kForceControl) {
+        goal = regulate_force(here, now);
+      }
       break;
     case State::kClosing:
     case State::kContact: {
@@ -350,7 +371,12 @@ CommandResult GripperCore::start_grasp(GraspMode mode, std::int32_t target_micro
 
 CommandResult GripperCore::stop() {
   if (!booted_) return CommandResult::kWrongState;
-  if (state_ == State::kClosing || state_ == State::kContact || state_ == State::kOpening) {
+  // Every state that can move the drive decelerates it to a standstill:
+  // closing, contact and opening hold where they stop, holding stops its
+  // force control, homing ends in fault (not homed). Idle and fault do not
+  // move.
+  if (state_ == State::kClosing || state_ == State::kContact || state_ == State::kOpening ||
+      state_ == State::kHolding || state_ == State::kHoming) {
     stop_requested_ = true;
     profile_.stop_soon();
   }
@@ -361,7 +387,8 @@ CommandResult GripperCore::stop() {
 CommandResult GripperCore::open() {
   if (!booted_ || state_ == State::kFault || state_ == State::kHoming)
     return CommandResult::kWrongState;
-  if (state_ != State::kOpening) {
+  // Opening again after a stop during the opening resumes it.
+  if (state_ != State::kOpening || stop_requested_) {
     state_ = State::kOpening;
     stop_requested_ = false;
     profile_.configure(params_.max_speed_steps_per_s, params_.acceleration_steps_per_s2,

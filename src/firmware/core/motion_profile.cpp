@@ -27,27 +27,38 @@ void TrapezoidProfile::reset(std::int32_t position) {
 }
 
 std::int32_t TrapezoidProfile::advance(std::int32_t target) {
+  // The speed changes by at most dv = acceleration · dt a tick, whatever
+  // happens to the target or the speed bound (a stepper pushed harder loses
+  // steps). Toward the target it runs at most at the speed from which
+  // stepping down by dv a tick stops it in the distance left, this tick's
+  // step included: d(v) = dt · Σ_k≥0 (v − k·dv) = v² / 2a + v·dt / 2, so
+  // v_stop(r) = √((a·dt/2)² + 2·a·r) − a·dt/2.
   const float remaining = static_cast<float>(target - whole_) - frac_;
   const float dir = remaining > 0.0f ? 1.0f : (remaining < 0.0f ? -1.0f : 0.0f);
-  const float braking = speed_ * speed_ / (2.0f * acceleration_);
   const float dv = acceleration_ * dt_;
-  if (stopping_ || dir == 0.0f || speed_ * dir < 0.0f || std::fabs(remaining) <= braking) {
-    // Decelerate toward a standstill (also: moving away from the target).
-    speed_ = speed_ > 0.0f ? std::fmax(0.0f, speed_ - dv) : std::fmin(0.0f, speed_ + dv);
-  } else {
-    speed_ = dir > 0.0f ? std::fmin(max_speed_, speed_ + dv) : std::fmax(-max_speed_, speed_ - dv);
+  float want = 0.0f;  // the speed to move toward
+  if (!stopping_ && dir != 0.0f) {
+    const float half = 0.5f * dv;
+    const float v_stop =
+        std::sqrt(half * half + 2.0f * acceleration_ * std::fabs(remaining)) - half;
+    want = dir * std::fmin(max_speed_, v_stop);
   }
+  speed_ = speed_ < want ? std::fmin(want, speed_ + dv) : std::fmax(want, speed_ - dv);
   frac_ += speed_ * dt_;
   const float whole = std::floor(frac_);
   whole_ += static_cast<std::int32_t>(whole);
   frac_ -= whole;
-  // Arrival: clamp on the target (never past it) and stand still there.
+  // Arrival: reaching the target at a speed the next tick takes away, the
+  // position stays on it (the rest of that speed is less than a step's
+  // worth) and the speed runs down to 0. Faster (a target that came nearer
+  // than the drive can stop) it runs on past it, slowing down, and comes
+  // back.
   const float past = static_cast<float>(whole_ - target) + frac_;  // > 0: beyond, going up
-  if ((dir > 0.0f && speed_ >= 0.0f && past >= 0.0f) ||
-      (dir < 0.0f && speed_ <= 0.0f && past <= 0.0f) || (dir == 0.0f && speed_ == 0.0f)) {
+  const bool reached = (dir > 0.0f && past >= 0.0f) || (dir < 0.0f && past <= 0.0f);
+  // (dv with 0.1 % for the rounding of the speed's sums of ±dv.)
+  if ((reached || dir == 0.0f) && std::fabs(speed_) <= 1.001f * dv) {
     whole_ = target;
     frac_ = 0.0f;
-    speed_ = 0.0f;
   }
   return whole_;
 }

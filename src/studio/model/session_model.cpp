@@ -46,6 +46,10 @@ const char* fault_name(std::uint16_t code) {
       return "watchdog reset";
     case 6:
       return "bad parameters";
+    case 7:
+      return "homing failed: no open-limit switch";
+    case 8:
+      return "homing stopped: not homed";
     default:
       return "unknown fault";
   }
@@ -57,6 +61,8 @@ const char* limit_name(std::uint16_t code) {
       return "force limit reached";
     case 1:
       return "travel end reached before the force limit";
+    case 2:
+      return "force settled at the target";
     default:
       return "unknown limit";
   }

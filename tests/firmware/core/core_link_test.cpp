@@ -465,6 +465,61 @@ TEST(CoreLink, PlantSamplesAreNoHeartbeat) {
   EXPECT_GE(hil.samples.size(), 100u);
 }
 
+// A line that echoes the device's bytes back (a loopback, a half-duplex
+// adapter) and no host: its own telemetry and hello are no heartbeat, and
+// its hello is not answered (it used to ping-pong hellos), so the gripper
+// faults as with a silent line.
+TEST(CoreLink, TheDevicesOwnFramesEchoedBackAreNoHostAndNoHeartbeat) {
+  LinkRig r;
+  r.params.heartbeat_timeout_ms = 100;
+  GripperCore core{r.hal, r.params};
+  CoreLink link{core, r.serial, 1};
+  core.boot(r.tables);
+  ASSERT_EQ(core.start_grasp(GraspMode::kToStepTarget, 5000, 0.0f), CommandResult::kOk);
+  link.send_hello();  // the boot banner, echoed like everything else
+  std::size_t hellos = 0;
+  for (int k = 0; k < 300 && core.state() != State::kFault; ++k) {
+    r.hal.time_us += 1000;
+    r.serial.rx.insert(r.serial.rx.end(), r.serial.tx.begin(), r.serial.tx.end());
+    r.serial.tx.clear();
+    link.poll(1 << 20);
+    core.tick();
+    link.after_tick(r.hal.time_us);
+    r.received([&](const p::Frame& f) { hellos += f.header.type == p::MessageType::kHello; });
+  }
+  EXPECT_EQ(core.state(), State::kFault);
+  EXPECT_EQ(core.fault(), FaultCode::kHeartbeatLost);
+  EXPECT_LE(hellos, 1u);
+}
+
+// The hello's own protocol_version must be this one (the frame header's
+// version is checked by the decoder); a sequence gap right after the hello
+// counts.
+TEST(CoreLink, AHelloOfAnotherVersionIsNackedAndAGapAfterAHelloCounts) {
+  LinkRig r;
+  p::Hello other;
+  other.protocol_version = 7;
+  const std::uint16_t bad = r.send(other);
+  r.tick();
+  bool nacked = false, answered = false;
+  r.received([&](const p::Frame& f) {
+    p::Nack n;
+    if (p::decode_message(f, &n) == p::Status::kOk) {
+      nacked = n.nacked_sequence == bad && n.reason == p::NackReason::kBadValue;
+    }
+    answered = answered || f.header.type == p::MessageType::kHello;
+  });
+  EXPECT_TRUE(nacked);
+  EXPECT_FALSE(answered);
+  r.seq = 100;
+  r.send(p::Hello{});  // a host that restarted at 100
+  r.seq = 150;
+  r.send(p::ClearFault{});
+  r.tick();
+  EXPECT_EQ(r.link.counters().sequence_gaps, 1u + 1u);  // 1 → 100 before the hello, then 101 → 150
+  EXPECT_EQ(r.link.counters().dropped_frames, 99u + 49u);
+}
+
 TEST(CoreLink, ACorruptFrameIsCountedAndIgnoredAndAFaultIsSentAsAnEvent) {
   LinkRig r;
   p::StartGrasp g;

@@ -233,14 +233,25 @@ TEST(GripperCore, StopWhileClosingHoldsAndStopWhileOpeningGoesIdle) {
   ASSERT_EQ(r.core.stop(), CommandResult::kOk);
   ASSERT_GT(r.run_until(State::kHolding), 0);
   EXPECT_LT(r.hal.position, 9000);
-  const std::int32_t held = r.hal.position;
   ASSERT_EQ(r.core.open(), CommandResult::kOk);
   for (int k = 0; k < 100; ++k) r.tick();
   ASSERT_EQ(r.core.state(), State::kOpening);
   ASSERT_EQ(r.core.stop(), CommandResult::kOk);
+  for (int k = 0; k < 5; ++k) r.tick();
+  ASSERT_EQ(r.core.state(), State::kOpening);  // still slowing down
+  // Open again before the stop ends: the opening resumes to 0.
+  ASSERT_EQ(r.core.open(), CommandResult::kOk);
+  ASSERT_GT(r.run_until(State::kIdle), 0);
+  EXPECT_EQ(r.hal.position, 0);
+  // Once more, and let this stop end short of 0.
+  ASSERT_EQ(r.core.start_grasp(GraspMode::kToStepTarget, 9000, 0.0f), CommandResult::kOk);
+  ASSERT_GT(r.run_until(State::kHolding), 0);
+  ASSERT_EQ(r.core.open(), CommandResult::kOk);
+  for (int k = 0; k < 100; ++k) r.tick();
+  ASSERT_EQ(r.core.stop(), CommandResult::kOk);
   ASSERT_GT(r.run_until(State::kIdle), 0);
   EXPECT_GT(r.hal.position, 0);
-  EXPECT_LT(r.hal.position, held);
+  EXPECT_LT(r.hal.position, 9000);
   // Open from idle away from 0 returns to 0.
   ASSERT_EQ(r.core.open(), CommandResult::kOk);
   ASSERT_GT(r.run_until(State::kIdle), 0);
@@ -410,6 +421,22 @@ TEST(GripperCoreFault, BadParamsAtBootAreTheSafeState) {
   expect_safe_state(r, FaultCode::kBadParams, 0);
 }
 
+// A port's boot values pass set_param's ranges (params.hpp) too: a
+// heartbeat timeout of 4294968 ms would wrap the µs comparison and fault
+// after a millisecond; stuck and baseline ticks, speeds, gains alike.
+TEST(GripperCoreFault, BootParamsOutsideTheWireRangesAreTheSafeState) {
+  for (int which = 0; which < 4; ++which) {
+    CoreParams p = test_params();
+    if (which == 0) p.heartbeat_timeout_ms = 4294968u;
+    if (which == 1) p.max_speed_steps_per_s = 1e6f;
+    if (which == 2) p.max_travel_microsteps = 20000000;
+    if (which == 3) p.force_tolerance_fraction = 0.9f;
+    Rig r(p);
+    r.core.boot(r.tables);
+    expect_safe_state(r, FaultCode::kBadParams, 0);
+  }
+}
+
 TEST(GripperCoreFault, HeartbeatLossWhileNotIdleIsTheSafeStateWithinOneTick) {
   Rig r;
   r.core.boot(r.tables);
@@ -467,6 +494,37 @@ TEST(GripperCoreHoming, BootingPartlyClosedSearchesOpenForTheSwitchAndCallsItZer
   EXPECT_EQ(r.core.position(), 0);
   EXPECT_LE(r.hal.position, -700);
   EXPECT_TRUE(r.drain().empty());
+}
+
+// A stop during homing decelerates the search and ends in fault: the drive
+// is not homed, so no grasp may start until clear_fault searches again.
+TEST(GripperCoreHoming, AStopDuringHomingHaltsTheSearchInFault) {
+  Rig r;
+  r.hal.open_limit_at = -3000;
+  r.core.boot(r.tables);
+  for (int k = 0; k < 200; ++k) r.tick();
+  ASSERT_EQ(r.core.state(), State::kHoming);
+  ASSERT_EQ(r.core.stop(), CommandResult::kOk);
+  std::int32_t last = r.hal.position;
+  int ticks = 0;
+  while (r.core.state() == State::kHoming && ticks < 1000) {
+    r.tick();
+    last = r.hal.position;
+    ++ticks;
+  }
+  // 1600 microsteps/s down at 40000/s²: 40 ticks.
+  EXPECT_LE(ticks, 45);
+  EXPECT_EQ(r.core.state(), State::kFault);
+  EXPECT_EQ(r.core.fault(), FaultCode::kHomingStopped);
+  EXPECT_GT(last, -3000);  // short of the switch
+  EXPECT_FALSE(r.hal.enabled);
+  EXPECT_TRUE(has_event(r.drain(), EventKind::kFault,
+                        static_cast<std::uint16_t>(FaultCode::kHomingStopped)));
+  EXPECT_EQ(r.core.start_grasp(GraspMode::kToStepTarget, 500, 0.0f), CommandResult::kWrongState);
+  ASSERT_EQ(r.core.clear_fault(), CommandResult::kOk);
+  EXPECT_EQ(r.core.state(), State::kHoming);
+  ASSERT_GT(r.run_until(State::kIdle), 0);
+  EXPECT_EQ(r.hal.position, -3000);
 }
 
 TEST(GripperCoreHoming, NoSwitchWithinTheSearchTravelIsAFaultInTheSafeState) {
@@ -619,6 +677,30 @@ TEST(GripperCoreForceControl, ClosesToTheTargetHoldsItAndBacksOffWhenTheObjectPu
   EXPECT_GT(r.hal.position, backed);
   EXPECT_NEAR(r.core.contact_force_n(), target, 0.02f * target);
   EXPECT_TRUE(r.hal.enabled);
+}
+
+// A stop while the force control holds: it stops regulating, and the drive
+// stays where it stopped however the object changes (it used to be acked
+// and the regulation went on).
+TEST(GripperCoreForceControl, AStopWhileHoldingEndsTheRegulation) {
+  CoreParams p = test_params();
+  p.heartbeat_timeout_ms = 0;
+  Rig r(p);
+  r.hal.contact_rad[0] = r.hal.contact_rad[1] = r.hal.contact_rad[2] = 0.050f;
+  r.core.boot(r.tables);
+  ASSERT_EQ(r.core.start_grasp(GraspMode::kForceControl, 0, 1.5f), CommandResult::kOk);
+  ASSERT_GT(r.run_until(State::kHolding), 0);
+  ASSERT_EQ(r.core.stop(), CommandResult::kOk);
+  for (int k = 0; k < 50; ++k) r.tick();  // any motion in progress runs down
+  const std::int32_t stopped = r.hal.position;
+  for (float& s : r.hal.slope) s /= 1.5f;  // the object relaxes
+  for (int k = 0; k < 2000; ++k) r.tick();
+  EXPECT_EQ(r.hal.position, stopped);
+  EXPECT_EQ(r.core.state(), State::kHolding);
+  // Open still works from there.
+  ASSERT_EQ(r.core.open(), CommandResult::kOk);
+  ASSERT_GT(r.run_until(State::kIdle), 0);
+  EXPECT_EQ(r.core.position(), 0);
 }
 
 TEST(GripperCoreForceControl, ATargetBeyondTheTravelEndsInHoldingWithATravelLimit) {

@@ -20,12 +20,13 @@ struct TwinReference {
   bool stopping = false;
   long advance(double dt, long target) {
     const double remaining = static_cast<double>(target) - position;
-    const double braking = speed * speed / (2.0 * acceleration);
-    if (stopping || remaining <= braking) {
-      speed = std::max(0.0, speed - acceleration * dt);
-    } else {
-      speed = std::min(max_speed, speed + acceleration * dt);
+    const double dv = acceleration * dt;
+    double want = 0.0;
+    if (!stopping && remaining > 0.0) {
+      const double half = 0.5 * dv;
+      want = std::min(max_speed, std::sqrt(half * half + 2.0 * acceleration * remaining) - half);
     }
+    speed = speed < want ? std::min(want, speed + dv) : std::max(want, speed - dv);
     position = std::min(position + speed * dt, static_cast<double>(target));
     if (position >= target) speed = 0.0;
     return static_cast<long>(std::floor(position));
@@ -124,6 +125,40 @@ TEST(TrapezoidProfile, GoesDownToZeroAndReversesMidMoveWithoutOvershoot) {
   expect_within_limits(x, 0, 8000.0f, 80000.0f);
   EXPECT_GT(*std::max_element(x.begin(), x.end()), at_reverse);  // braked before reversing
   EXPECT_GE(*std::min_element(x.begin(), x.end()), 0);
+}
+
+// The speed never changes by more than a·dt a tick, whatever the target
+// and the bound do (the force control re-aims and re-bounds every tick): a
+// target that jumps back inside the braking distance is passed, slowing
+// down, and returned to; a bound lowered below the speed is come down to.
+TEST(TrapezoidProfile, NoSpeedStepAboveTheAccelerationWhenTheTargetOrTheBoundMoves) {
+  TrapezoidProfile p;
+  ASSERT_TRUE(p.configure(8000.0f, 80000.0f, kDt));
+  p.reset(0);
+  const float dv = 80000.0f * kDt * 1.001f;
+  float last = 0.0f;
+  auto step = [&](std::int32_t target) {
+    p.advance(target);
+    EXPECT_LE(std::fabs(p.speed() - last), dv) << "at " << p.position();
+    last = p.speed();
+  };
+  for (int k = 0; k < 200; ++k) step(20000);
+  ASSERT_FLOAT_EQ(p.speed(), 8000.0f);
+  const std::int32_t jump_back = p.position() + 5;  // 5 steps ahead at 8 steps a tick
+  for (int k = 0; k < 400 && !(p.position() == jump_back && p.still()); ++k) step(jump_back);
+  EXPECT_EQ(p.position(), jump_back);
+  EXPECT_TRUE(p.still());
+  // Under way again, then the bound drops from 8000 to 1000 microsteps/s.
+  for (int k = 0; k < 200; ++k) step(40000);
+  ASSERT_TRUE(p.configure(1000.0f, 80000.0f, kDt));
+  int ticks = 0;
+  while (p.speed() > 1000.0f && ticks < 1000) {
+    step(40000);
+    ++ticks;
+  }
+  EXPECT_NEAR(ticks, 7000 / 80, 2);  // (8000 − 1000) / (a·dt) ticks
+  for (int k = 0; k < 50; ++k) step(40000);
+  EXPECT_FLOAT_EQ(p.speed(), 1000.0f);
 }
 
 TEST(TrapezoidProfile, StopSoonDeceleratesAtTheAccelerationAndStaysStill) {

@@ -79,6 +79,18 @@ TEST(SessionModel, LogsStateChangesAndEvents) {
   e.kind = p::EventKind::kContact;
   e.finger = 1;
   EXPECT_EQ(describe_event(e), "contact, finger 2");
+  // Every code the core sends has its name (gripper_core.hpp).
+  e.kind = p::EventKind::kFault;
+  e.finger = p::kNoFinger;
+  for (std::uint16_t code = 1; code <= 8; ++code) {
+    e.code = code;
+    EXPECT_EQ(describe_event(e).find("unknown"), std::string::npos) << describe_event(e);
+  }
+  e.kind = p::EventKind::kLimit;
+  for (std::uint16_t code = 0; code <= 2; ++code) {
+    e.code = code;
+    EXPECT_EQ(describe_event(e).find("unknown"), std::string::npos) << describe_event(e);
+  }
 }
 
 TEST(SessionModel, FollowsTheDeviceClockAcrossItsWrapAndAReset) {

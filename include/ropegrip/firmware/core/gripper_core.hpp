@@ -42,6 +42,7 @@ enum class FaultCode : std::uint16_t {
   kWatchdogReset = 5,  // the last reset came from the watchdog
   kBadParams = 6,      // CoreParams out of range
   kHomingFailed = 7,   // no open-limit switch within the homing search travel
+  kHomingStopped = 8,  // a stop during homing: the drive halted short of the switch, not homed
 };
 const char* to_string(FaultCode code);
 
