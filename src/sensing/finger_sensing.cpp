@@ -10,8 +10,16 @@ constexpr float kInfinity = std::numeric_limits<float>::infinity();
 // The paper's law of sines divides by sin(A_bc/2): below this top rotation the
 // node is not yet decided (docs/sensing.md §3).
 constexpr float kPaperMinTurnRad = 0.3f * 3.14159265f / 180.0f;
+// Nor beyond a quarter turn of the top: 2·sin(A/2) stops growing at a half
+// turn and is 0 at a full one, where FD would have no sign or be infinite
+// (a hypothesis that far is no rigid-top reading; the finger's top turns by
+// a few degrees at 10 N).
+constexpr float kPaperMaxTurnRad = 0.5f * 3.14159265f;
 // A location fit this uncertain is flagged as not observable.
 constexpr float kUnobservableSigmaMm = 3.0f;
+// Readings the free baseline needs before an outlier is a spike rather than
+// a bad reference (FingerSensing::update).
+constexpr std::uint32_t kBaselineSettleReadings = 3;
 // The paper method refreshes this many nodes' mismatches an update, in turn.
 constexpr int kPaperNodesPerUpdate = 1;
 
@@ -981,7 +989,7 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, flo
     const float force = rope_mm * d.n_per_rope_mm[i];
     if (!(force > 0.0f)) continue;
     const float top_turn = std::fabs(force * n.tip_rotation_rad_per_n - turn);
-    if (top_turn < kPaperMinTurnRad) continue;
+    if (top_turn < kPaperMinTurnRad || !(top_turn < kPaperMaxTurnRad)) continue;
     const float dx = wx + force * n.tip_dx_mm_per_n;
     const float dy = wy + force * n.tip_dy_mm_per_n;
     const float chord = std::sqrt(dx * dx + dy * dy);
@@ -1040,14 +1048,29 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
     has_first_ = true;
     first_code_ = adc_code;
   }
-  const float code = code_difference(adc_code, first_code_, t.adc_modulus);
+  float code = code_difference(adc_code, first_code_, t.adc_modulus);
   const float angle = drive.finger_angle_rad();
   if (!drive.has_moved()) {
-    // Moment a: the baseline is the mean of the readings before the drive moves.
+    // Moment a: the baseline is the mean of the readings before the drive
+    // moves, and the first of them is the reference the wrapped codes are
+    // taken against. A reading beyond the glitch gate from the baseline so
+    // far restarts both while the baseline holds fewer than
+    // kBaselineSettleReadings (a first conversion after power-up may be
+    // garbage, and against it every later code would wrap), and is left out
+    // after that (a spike).
     out_.moment = GraspMoment::kInitial;
     if (baseline_n_ < t.baseline_readings) {
-      ++baseline_n_;
-      baseline_ += (code - baseline_) / static_cast<float>(baseline_n_);
+      const bool outlier = baseline_n_ > 0 && std::fabs(code - baseline_) > derived.gate_counts;
+      if (outlier && baseline_n_ < kBaselineSettleReadings) {
+        first_code_ = adc_code;
+        code = 0.0f;
+        baseline_ = 0.0f;
+        baseline_n_ = 0;
+      }
+      if (!outlier || baseline_n_ == 0) {
+        ++baseline_n_;
+        baseline_ += (code - baseline_) / static_cast<float>(baseline_n_);
+      }
     }
     out_.rope_counts = code - baseline_;
     return out_;
@@ -1129,6 +1152,7 @@ void GripperSensing::reset() {
   derived_for_ = nullptr;
   object_turn_ = 0;
   fit_waiting_ = false;
+  last_fit_work_ = FitWork::kNone;
 }
 
 void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps,

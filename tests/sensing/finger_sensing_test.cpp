@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -454,6 +455,51 @@ TEST(FingerSensing, WhilePendingANoisySlopeWidensTheWindow) {
     EXPECT_LE(o.model.force_n, 1.03f * m / kCountsPerN[0] + 0.01f) << "tick " << k;
     EXPECT_GE(o.model.force_n + 0.01f, 0.97f * m / kCountsPerN[2]) << "tick " << k;
   }
+}
+
+// One bad first reading (a conversion right after power-up) used to be the
+// reference every later code wrapped against: the baseline swung by ±2048
+// counts and a free finger "touched". Now the young baseline restarts.
+TEST(FingerSensing, ABadFirstReadingDoesNotSpoilTheBaseline) {
+  const SensingTables t = synthetic_tables();
+  for (std::uint16_t first : {std::uint16_t{0}, std::uint16_t{4095}, std::uint16_t{1000}}) {
+    std::mt19937 rng(3);
+    std::normal_distribution<float> noise(0.0f, 0.5f);
+    DriveTracker drive;
+    FingerSensing finger;
+    std::int32_t microsteps = 0;
+    bool contact = false;
+    float worst = 0.0f;
+    for (int k = 0; k < 3000; ++k) {
+      if (k >= 300) microsteps += 4;
+      drive.update(t, microsteps);
+      const std::uint16_t code =
+          k == 0 ? first : static_cast<std::uint16_t>(std::lround(2048.0f + noise(rng)));
+      const FingerReadout& o = finger.update(t, drive, code, static_cast<std::uint32_t>(k) * 1000u);
+      contact = contact || o.contact;
+      if (k > 0) worst = std::max(worst, std::fabs(o.rope_counts));
+    }
+    EXPECT_FALSE(contact) << "first code " << first;
+    EXPECT_LT(worst, 3.0f) << "first code " << first;
+  }
+}
+
+// The paper method's hypotheses are refused past a quarter turn of the top:
+// a node whose tip turns 3 rad a newton (tables can say so) made 2·sin(A/2)
+// negative and the confidence exp(−mismatch) huge, up to infinite.
+TEST(FingerSensing, ThePaperConfidenceStaysWithinZeroAndOne) {
+  SensingTables t = synthetic_tables();
+  for (int i = 0; i < t.node_count; ++i) t.nodes[i].tip_rotation_rad_per_n = -3.0f;
+  ASSERT_EQ(check_tables(t).status, TablesStatus::kOk);
+  Stream s;
+  s.slope = kSlope[2];
+  const StreamRun r = feed(t, s, 3000);
+  for (const FingerReadout& o : r.readouts) {
+    ASSERT_GE(o.paper.confidence, 0.0f);
+    ASSERT_LE(o.paper.confidence, 1.0f);
+  }
+  // Far enough that force × 3 rad/N passes the quarter turn.
+  ASSERT_GT(r.readouts.back().rope_counts / kCountsPerN[0] * 3.0f, 1.6f);
 }
 
 TEST(FingerSensing, WhilePendingThePositionIsTheNearestColumns) {

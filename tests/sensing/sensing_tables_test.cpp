@@ -5,9 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <cstring>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include "ropegrip/model/gripper_config.hpp"
 #include "ropegrip/sensing/offline/table_generator.hpp"
@@ -175,6 +177,34 @@ TEST(SensingTables, HeaderCarriesTheSameBytes) {
   char last[8];
   std::snprintf(last, sizeof last, "0x%02x,", blob.back());
   EXPECT_NE(h.rfind(last), std::string::npos);
+}
+
+// The header's constant (what an MCU keeps in flash) holds every field the
+// blob does, the per-finger corrections last: its numbers, read in order,
+// end with them (the default tables' test compares the whole constant for
+// the preset, whose corrections are all 0).
+TEST(SensingTables, TheHeadersConstantCarriesTheForceCorrections) {
+  SensingTables t = blob_tables();
+  t.finger_force_correction[0] = 0.0f;
+  t.finger_force_correction[1] = -0.125f;
+  t.finger_force_correction[2] = 0.25f;
+  const std::string text = tables_initializer(t);
+  std::vector<double> numbers;
+  for (const char* c = text.c_str(); *c != '\0';) {
+    if (*c == '{' || *c == '}' || *c == ',' || *c == ' ' || *c == '\n') {
+      ++c;
+      continue;
+    }
+    char* end = nullptr;
+    numbers.push_back(std::strtod(c, &end));
+    ASSERT_NE(end, c) << "not a number at: " << std::string(c).substr(0, 20);
+    c = end;
+    if (*c == 'f') ++c;
+  }
+  ASSERT_GE(numbers.size(), 3u);
+  EXPECT_EQ(numbers[numbers.size() - 3], 0.0);
+  EXPECT_EQ(numbers[numbers.size() - 2], -0.125);
+  EXPECT_EQ(numbers[numbers.size() - 1], 0.25);
 }
 
 TEST(SensingTables, GeneratorOptionsOutOfRangeAreNamed) {

@@ -486,6 +486,7 @@ std::string tables_initializer(const SensingTables& t) {
   w.array(t.rotation);
   w.array(t.force);
   w.array(t.position);
+  w.array(t.finger_force_correction);
   w.close();
   return out.str();
 }

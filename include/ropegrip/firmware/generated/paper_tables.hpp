@@ -752,7 +752,7 @@ inline constexpr SensingTables kSensingTables = {0x1.9p+8f,0x1.99999ap-5f,0x1.26
    4994,4276,3871,3488},{8118,8062,7929,
    7815,7598,7424,7182,7033,6845,6720,6529,
    6402,6183,6027,5736,5405,5016,4304,3888,
-   3505}}};
+   3505}},{0x0p+0f,0x0p+0f,0x0p+0f}};
 // clang-format on
 
 }  // namespace ropegrip::sensing::generated
