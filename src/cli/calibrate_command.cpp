@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "commands.hpp"
 #include "ropegrip/calibration/calibration.hpp"
@@ -47,9 +48,7 @@ int run_calibrate(const CalibrateOptions& o) {
     } catch (const std::invalid_argument& e) {
       throw UsageError(e.what());
     }
-    std::ofstream out(o.out_path);
-    out << calibrated;
-    if (!out) throw UsageError("--out " + o.out_path + ": cannot write the file");
+    write_output_file("--out", o.out_path, calibrated);
   }
   if (o.json) {
     nlohmann::json doc = {{"config", config.source},

@@ -115,4 +115,27 @@ struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// An output file written whole or not at all (output_file.cpp): write()
+// fills a sibling temporary, commit() renames it over the target; a
+// PendingFile destroyed uncommitted removes its temporary. Errors are
+// UsageErrors naming the option and the path.
+class PendingFile {
+ public:
+  PendingFile(std::string option, std::string path);
+  ~PendingFile();
+  PendingFile(const PendingFile&) = delete;
+  PendingFile& operator=(const PendingFile&) = delete;
+  void write(const std::string& content, bool binary = false);
+  void commit();
+
+ private:
+  std::string option_, path_, temporary_;
+  bool written_ = false;
+  bool committed_ = false;
+};
+
+// One output file, whole or not at all.
+void write_output_file(const std::string& option, const std::string& path,
+                       const std::string& content, bool binary = false);
+
 }  // namespace ropegrip::cli

@@ -10,6 +10,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <sstream>
 
 #include "commands.hpp"
 #include "ropegrip/calibration/calibration.hpp"
@@ -54,8 +55,7 @@ void print_row(const char* label, const char* method, const MethodScore& s,
 }
 
 void write_case_csv(const std::filesystem::path& path, const CaseResult& c) {
-  std::ofstream out(path);
-  if (!out) throw UsageError("--out: cannot write " + path.string());
+  std::ostringstream out;
   out << "# ropegrip experiment case: diameter_mm=" << c.diameter_mm << " node=" << c.node
       << " contact_s_mm=" << c.contact_s_mm << "\n";
   out << "time_s,microsteps,sleeve_travel_mm";
@@ -86,7 +86,7 @@ void write_case_csv(const std::filesystem::path& path, const CaseResult& c) {
     }
     out << "\n";
   }
-  if (!out) throw UsageError("--out: write failed for " + path.string());
+  write_output_file("--out", path.string(), out.str());
 }
 
 }  // namespace

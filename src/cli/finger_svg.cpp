@@ -134,9 +134,7 @@ void write_finger_svg(const std::string& path, const model::FingerModel& m,
     << " (blind spot)</text>\n";
   s << "</svg>\n";
 
-  std::ofstream out(path);
-  out << s.str();
-  if (!out) throw UsageError("--svg " + path + ": cannot write the file");
+  write_output_file("--svg", path, s.str());
 }
 
 }  // namespace ropegrip::cli

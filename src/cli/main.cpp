@@ -1,11 +1,39 @@
 // ropegrip: command-line front end to the model (and later the twin, the
 // sensing and the experiment).
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <iostream>
 
 #include "commands.hpp"
 
 namespace {
+
+// CLI11's ranges let NaN through (every comparison with it is false), and
+// its unsigned conversion saturates or wraps ("-1" became 2^64 − 1): these
+// refuse what the ranges would not.
+const CLI::Validator kFinite(
+    [](std::string& text) -> std::string {
+      double value = 0.0;
+      if (!CLI::detail::lexical_cast(text, value)) return std::string();  // CLI11 names the type
+      return std::isfinite(value) ? std::string() : "expected a finite number, got " + text;
+    },
+    "FINITE", "FINITE");
+
+const CLI::Validator kSeed(
+    [](std::string& text) -> std::string {
+      const bool digits =
+          !text.empty() && text.size() <= 20 &&
+          std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+      errno = 0;
+      if (digits) std::strtoull(text.c_str(), nullptr, 10);
+      if (!digits || errno == ERANGE)
+        return "expected a whole number from 0 to 18446744073709551615, got " + text;
+      return std::string();
+    },
+    "SEED", "SEED");
 
 void add_config_options(CLI::App& cmd, ropegrip::cli::ConfigSource& source) {
   auto* config = cmd.add_option("--config", source.config_path, "gripper configuration (TOML)");
@@ -53,30 +81,45 @@ int main(int argc, char** argv) {
       ->add_option("--elements-per-segment", solve_options.elements_per_segment,
                    "mesh of a nonlinear solve (default: twin.elements_per_segment)")
       ->check(CLI::Range(1, 64));
-  solve_cmd->add_option("--indenter-radius-mm", solve_options.indenter_radius_mm,
-                        "rigid circular indenter (nonlinear, with contact)");
+  solve_cmd
+      ->add_option("--indenter-radius-mm", solve_options.indenter_radius_mm,
+                   "rigid circular indenter (nonlinear, with contact)")
+      ->check(kFinite);
   solve_cmd->add_option("--indent-node", solve_options.indent_node,
                         "contact node the indenter first touches");
-  solve_cmd->add_option("--indent-mm", solve_options.indent_mm,
-                        "indenter travel along the node's inward normal");
+  solve_cmd
+      ->add_option("--indent-mm", solve_options.indent_mm,
+                   "indenter travel along the node's inward normal")
+      ->check(kFinite);
 
   cli::SimulateOptions sim;
   auto* simulate_cmd =
       app.add_subcommand("simulate", "one grasp on the digital twin: open, close, contact, hold");
   add_config_options(*simulate_cmd, sim.source);
-  simulate_cmd->add_option("--diameter-mm", sim.diameter_mm, "object diameter")->required();
+  simulate_cmd->add_option("--diameter-mm", sim.diameter_mm, "object diameter")
+      ->check(kFinite)
+      ->required();
   simulate_cmd->add_option("--contact-node", sim.contact_node, "node of first contact")->required();
-  simulate_cmd->add_option("--seed", sim.seed, "seed of the twin's spreads and noise");
-  simulate_cmd->add_option("--gripper-seed", sim.gripper_seed,
-                           "draw the fingers' spreads from this seed instead (the same gripper "
-                           "for every grasp that names it; noise still from --seed)");
-  simulate_cmd->add_option("--modulus-error", sim.modulus_error,
-                           "twin TPU stiffer than the config by this fraction");
-  simulate_cmd->add_option("--pulley-radius-error", sim.pulley_radius_error,
-                           "twin's rope radius on the pulley larger than the config's by this "
-                           "fraction");
-  simulate_cmd->add_option("--object-stiffness-n-per-mm", sim.object_stiffness_n_per_mm,
-                           "compliant object (default: rigid)");
+  simulate_cmd->add_option("--seed", sim.seed, "seed of the twin's spreads and noise")
+      ->check(kSeed);
+  simulate_cmd
+      ->add_option("--gripper-seed", sim.gripper_seed,
+                   "draw the fingers' spreads from this seed instead (the same gripper "
+                   "for every grasp that names it; noise still from --seed)")
+      ->check(kSeed);
+  simulate_cmd
+      ->add_option("--modulus-error", sim.modulus_error,
+                   "twin TPU stiffer than the config by this fraction")
+      ->check(kFinite);
+  simulate_cmd
+      ->add_option("--pulley-radius-error", sim.pulley_radius_error,
+                   "twin's rope radius on the pulley larger than the config's by this "
+                   "fraction")
+      ->check(kFinite);
+  simulate_cmd
+      ->add_option("--object-stiffness-n-per-mm", sim.object_stiffness_n_per_mm,
+                   "compliant object (default: rigid)")
+      ->check(kFinite);
   simulate_cmd->add_option("--out", sim.csv_path, "write every control tick as CSV");
   simulate_cmd->add_flag("--estimate", sim.estimate,
                          "run the firmware's sensing on the grasp (tables built from the config) "
@@ -84,6 +127,7 @@ int main(int argc, char** argv) {
   simulate_cmd
       ->add_option("--table-diameter-mm", sim.table_diameter_mm,
                    "with --estimate: tables for a rigid circle of this diameter (default 90)")
+      ->check(kFinite)
       ->check(CLI::Range(1.0, 10000.0));
   simulate_cmd->add_flag("--json", sim.json, "print one JSON document on stdout");
 
@@ -92,24 +136,33 @@ int main(int argc, char** argv) {
       "experiment", "the paper's grasp experiment on the twin, both sensing methods scored");
   add_config_options(*experiment_cmd, exp.source);
   experiment_cmd->add_option("--diameters-mm", exp.diameters_mm, "object diameters")
+      ->check(kFinite)
       ->delimiter(',');
   experiment_cmd->add_option("--nodes", exp.nodes, "first-contact nodes")->delimiter(',');
-  experiment_cmd->add_option("--modulus-error", exp.modulus_error,
-                             "twin TPU stiffer than the config by this fraction");
-  experiment_cmd->add_option("--pulley-radius-error", exp.pulley_radius_error,
-                             "twin's rope radius on the pulley larger than the config's by this "
-                             "fraction");
-  experiment_cmd->add_option("--seed", exp.seed, "seed of the twin's spreads and noise");
+  experiment_cmd
+      ->add_option("--modulus-error", exp.modulus_error,
+                   "twin TPU stiffer than the config by this fraction")
+      ->check(kFinite);
+  experiment_cmd
+      ->add_option("--pulley-radius-error", exp.pulley_radius_error,
+                   "twin's rope radius on the pulley larger than the config's by this "
+                   "fraction")
+      ->check(kFinite);
+  experiment_cmd->add_option("--seed", exp.seed, "seed of the twin's spreads and noise")
+      ->check(kSeed);
   experiment_cmd->add_flag("--one-gripper", exp.one_gripper,
                            "every case with the same gripper (its fingers' spreads drawn once); "
                            "with --calibrate, each finger's force is calibrated too");
   experiment_cmd->add_option("--final-force-n", exp.final_force_n, "per-finger force to stop at")
+      ->check(kFinite)
       ->check(CLI::Range(0.1, 100.0));
   experiment_cmd->add_option("--noise-lsb", exp.noise_lsb, "angle-sensor noise (counts, σ)")
+      ->check(kFinite)
       ->check(CLI::Range(0.0, 100.0));
   experiment_cmd
       ->add_option("--object-stiffness-n-per-mm", exp.object_stiffness_n_per_mm,
                    "compliant objects (default: rigid)")
+      ->check(kFinite)
       ->check(CLI::Range(0.001, 1e6));
   experiment_cmd->add_option("--threads", exp.threads, "worker threads")->check(CLI::Range(1, 64));
   experiment_cmd->add_flag("--json", exp.json, "print one JSON document on stdout");
@@ -124,6 +177,7 @@ int main(int argc, char** argv) {
   experiment_cmd
       ->add_option("--table-diameter-mm", exp.table_diameter_mm,
                    "the estimator's tables for a rigid circle of this diameter (default 90)")
+      ->check(kFinite)
       ->check(CLI::Range(1.0, 10000.0))
       ->excludes(calibrate_flag);
 
@@ -139,6 +193,7 @@ int main(int argc, char** argv) {
       ->add_option("--object-stiffness-n-per-mm", cal.object_stiffness_n_per_mm,
                    "reference-free: the logs grasp (and hold) an object of this known contact "
                    "stiffness; no reference force needed")
+      ->check(kFinite)
       ->check(CLI::PositiveNumber);
   calibrate_cmd
       ->add_flag("--fit-pulley-radius", cal.fit_pulley_radius,
@@ -148,6 +203,7 @@ int main(int argc, char** argv) {
       ->add_option("--object-diameter-mm", cal.object_diameter_mm,
                    "reference-free: the logs grasp (and hold) a rigid object of this diameter; "
                    "fits the rope's effective pulley radius alone")
+      ->check(kFinite)
       ->check(CLI::PositiveNumber)
       ->excludes("--object-stiffness-n-per-mm")
       ->excludes("--fit-pulley-radius");
@@ -167,6 +223,7 @@ int main(int argc, char** argv) {
   tables_cmd
       ->add_option("--table-diameter-mm", tab.table_diameter_mm,
                    "rigid circle the table's responses are computed for")
+      ->check(kFinite)
       ->check(CLI::Range(1.0, 10000.0));
   tables_cmd->add_option("--header", tab.header_path, "write a C++ header for the firmware");
   tables_cmd->add_option("--blob", tab.blob_path, "write the binary blob (version, CRC-32)");

@@ -3,6 +3,7 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "commands.hpp"
 #include "ropegrip/experiment/experiment.hpp"
@@ -14,8 +15,7 @@ namespace ropegrip::cli {
 namespace {
 
 void write_csv(const std::string& path, const twin::GraspRun& run) {
-  std::ofstream out(path);
-  if (!out) throw UsageError("--out " + path + ": cannot write the file");
+  std::ostringstream out;
   out << "time_s,microsteps,sleeve_travel_mm";
   for (int i = 1; i <= twin::kFingerCount; ++i) {
     out << ",f" << i << "_angle_deg,f" << i << "_adc_code,f" << i << "_rope_change_mm,f" << i
@@ -35,7 +35,7 @@ void write_csv(const std::string& path, const twin::GraspRun& run) {
     }
     out << "\n";
   }
-  if (!out) throw UsageError("--out " + path + ": write failed");
+  write_output_file("--out", path, out.str());
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "commands.hpp"
 #include "ropegrip/sensing/offline/table_generator.hpp"
@@ -22,17 +23,18 @@ int run_tables(const TablesOptions& o) {
   }
   const std::vector<std::uint8_t> blob = sensing::tables_blob(t);
   const std::uint32_t crc = sensing::crc32(blob.data(), blob.size() - 4);
-  if (!o.blob_path.empty()) {
-    std::ofstream out(o.blob_path, std::ios::binary);
-    out.write(reinterpret_cast<const char*>(blob.data()),
-              static_cast<std::streamsize>(blob.size()));
-    if (!out) throw UsageError("--blob " + o.blob_path + ": cannot write the file");
+  // Both files or neither: each is written whole to its side first.
+  if (!o.blob_path.empty() && !o.header_path.empty()) {
+    std::error_code ec;
+    if (o.blob_path == o.header_path || std::filesystem::equivalent(o.blob_path, o.header_path, ec))
+      throw UsageError("--blob and --header name the same file (" + o.blob_path +
+                       "): expected two paths");
   }
-  if (!o.header_path.empty()) {
-    std::ofstream out(o.header_path);
-    out << sensing::tables_header(t, config.source);
-    if (!out) throw UsageError("--header " + o.header_path + ": cannot write the file");
-  }
+  PendingFile blob_file("--blob", o.blob_path), header_file("--header", o.header_path);
+  if (!o.blob_path.empty()) blob_file.write(std::string(blob.begin(), blob.end()), /*binary=*/true);
+  if (!o.header_path.empty()) header_file.write(sensing::tables_header(t, config.source));
+  blob_file.commit();
+  header_file.commit();
   if (o.json) {
     nlohmann::json nodes = nlohmann::json::array();
     for (int i = 0; i < t.node_count; ++i) {

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -372,6 +373,66 @@ TEST(Cli, BadInputExitsWithStatusTwoAndSaysWhy) {
     EXPECT_NE(r.err.find(c.message), std::string::npos) << c.args << "\nstderr: " << r.err;
     EXPECT_TRUE(r.out.empty()) << c.args;
   }
+}
+
+}  // namespace
+
+namespace {
+
+// NaN passes CLI11's ranges and its unsigned conversion saturates: both are
+// refused by name.
+TEST(Cli, NonFiniteNumbersAndSeedsOutOfRangeAreRefusedByName) {
+  const struct {
+    const char* args;
+    const char* option;
+  } cases[] = {
+      {"experiment --diameters-mm 90 --nodes 13 --final-force-n nan", "--final-force-n"},
+      {"experiment --diameters-mm 90 --nodes 13 --noise-lsb nan", "--noise-lsb"},
+      {"experiment --diameters-mm 90,nan --nodes 13", "--diameters-mm"},
+      {"simulate --diameter-mm 90 --contact-node 13 --estimate --table-diameter-mm nan",
+       "--table-diameter-mm"},
+      {"simulate --diameter-mm 90 --contact-node 13 --seed -1", "--seed"},
+      {"simulate --diameter-mm 90 --contact-node 13 --seed 18446744073709551616", "--seed"},
+      {"experiment --diameters-mm 90 --nodes 13 --seed 99999999999999999999999", "--seed"},
+      {"calibrate /dev/null --object-diameter-mm nan", "--object-diameter-mm"},
+      {"calibrate /dev/null --object-stiffness-n-per-mm nan", "--object-stiffness-n-per-mm"},
+  };
+  for (const auto& c : cases) {
+    const CliRun r = run(c.args);
+    EXPECT_EQ(r.status, 2) << c.args << "\n" << r.err;
+    EXPECT_NE(r.err.find(c.option), std::string::npos) << c.args << "\n" << r.err;
+    EXPECT_TRUE(r.out.empty()) << c.args;
+  }
+  EXPECT_EQ(
+      run("simulate --diameter-mm 90 --contact-node 13 --seed 18446744073709551615 --json").status,
+      0);
+}
+
+// An output file is written whole or not at all: cut short by a file size
+// limit, the old file stays as it was and no partial file is left.
+TEST(Cli, AnOutputCutShortLeavesTheOldFileWhole) {
+  const std::string path =
+      write_temp("ropegrip_cli_kept_" + std::to_string(::getpid()) + ".csv", "the old file\n");
+  const std::string command = "sh -c \"trap '' XFSZ; ulimit -f 16; " + std::string(ROPEGRIP_EXE) +
+                              " simulate --diameter-mm 90 --contact-node 13 --out " + path +
+                              "\" 2>/dev/null";
+  const int raw = std::system(command.c_str());
+  ASSERT_TRUE(WIFEXITED(raw));
+  EXPECT_EQ(WEXITSTATUS(raw), 2);
+  std::ifstream in(path);
+  std::ostringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(), "the old file\n");
+  EXPECT_FALSE(std::ifstream(path + ".partial").good());
+}
+
+TEST(Cli, TablesRefusesOnePathForTheBlobAndTheHeader) {
+  const std::string path =
+      ::testing::TempDir() + "/ropegrip_cli_same_" + std::to_string(::getpid()) + ".out";
+  const CliRun r = run("tables --blob " + path + " --header " + path);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("same file"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::ifstream(path).good());
 }
 
 }  // namespace
