@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <sstream>
 #include <stdexcept>
 
@@ -356,7 +357,25 @@ GraspRun simulate_grasp(const model::GripperConfig& config, const GraspCase& gra
   const double closing_time =
       config.linkage.max_travel_mm / config.grasp.closing_speed_mm_per_s +
       config.grasp.closing_speed_mm_per_s / config.grasp.acceleration_mm_per_s2;
-  const long max_ticks = static_cast<long>((closing_time + config.grasp.hold_s + 1.0) / dt);
+  // Every tick is kept (GraspRun::samples): bound them before the run, not
+  // after memory is gone or the count has overflowed.
+  const double ticks = (closing_time + config.grasp.hold_s + 1.0) / dt;
+  if (!(ticks <= static_cast<double>(kMaxGraspTicks))) {
+    const auto g = [](double v) {
+      char text[32];
+      std::snprintf(text, sizeof text, "%.4g", v);
+      return std::string(text);
+    };
+    throw std::invalid_argument(
+        "a grasp of " + g(closing_time + config.grasp.hold_s) + " s at " +
+        g(config.grasp.control_rate_hz) +
+        " Hz (grasp.closing_speed_mm_per_s = " + g(config.grasp.closing_speed_mm_per_s) +
+        ", grasp.acceleration_mm_per_s2 = " + g(config.grasp.acceleration_mm_per_s2) +
+        ", grasp.hold_s = " + g(config.grasp.hold_s) +
+        ", grasp.control_rate_hz = " + g(config.grasp.control_rate_hz) + ") would take " +
+        g(ticks) + " control ticks: expected at most " + std::to_string(kMaxGraspTicks));
+  }
+  const long max_ticks = static_cast<long>(ticks);
   for (long tick = 0; tick < max_ticks; ++tick) {
     const double t = tick * dt;
     const long position = move.advance(dt, target);

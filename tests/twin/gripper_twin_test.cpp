@@ -260,5 +260,29 @@ TEST(GripperTwin, RefusesCasesItCannotRun) {
   EXPECT_THROW(GripperTwin(c, g), std::invalid_argument);
 }
 
+// A grasp keeps every tick: one that would take more than kMaxGraspTicks
+// (a crawling closing speed, an hour's hold) is refused before it runs and
+// names its keys, where it used to run out of memory or overflow the count.
+TEST(GripperTwin, RefusesAGraspTooLongToKeep) {
+  GraspCase g;
+  g.diameter_mm = 90.0;
+  g.contact_node = 13;
+  for (int which = 0; which < 3; ++which) {
+    model::GripperConfig c = paper();
+    if (which == 0) c.grasp.closing_speed_mm_per_s = 1e-3;
+    if (which == 1) c.grasp.closing_speed_mm_per_s = 1e-300;
+    if (which == 2) c.grasp.hold_s = 3600.0;
+    try {
+      simulate_grasp(c, g);
+      ADD_FAILURE() << "case " << which;
+    } catch (const std::invalid_argument& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("grasp.closing_speed_mm_per_s"), std::string::npos) << what;
+      EXPECT_NE(what.find("expected at most 2500000"), std::string::npos) << what;
+      EXPECT_LT(what.size(), 400u) << what;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace ropegrip::twin

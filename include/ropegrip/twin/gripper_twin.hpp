@@ -149,6 +149,9 @@ struct GraspRun {
   int newton_iterations = 0;
 };
 
+// A grasp keeps every control tick: at most this many (2.5 · 10⁶, 42 min at
+// 1 kHz, about 0.6 GB of samples); a longer one is refused before it runs.
+inline constexpr long kMaxGraspTicks = 2500000;
 GraspRun simulate_grasp(const model::GripperConfig& config, const GraspCase& grasp);
 
 }  // namespace ropegrip::twin
