@@ -7,6 +7,7 @@
 
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <sstream>
 #include <string>
@@ -314,6 +315,23 @@ Bytes golden_from_doc(const std::string& name) {
 TEST(Messages, TheDocumentCarriesTheGoldenFrames) {
   EXPECT_EQ(golden_from_doc("hello"), kGoldenHelloFrame);
   EXPECT_EQ(golden_from_doc("telemetry"), kGoldenTelemetryFrame);
+}
+
+Bytes file_bytes(const std::string& relative) {
+  std::ifstream file(std::string(ROPEGRIP_SOURCE_DIR) + "/" + relative, std::ios::binary);
+  return Bytes(std::istreambuf_iterator<char>(file), std::istreambuf_iterator<char>());
+}
+
+// The fuzzer's seeds are today's golden frames: a seed of an older body
+// length is refused at its first check and seeds nothing past it (the
+// telemetry seeds were 63-byte bodies after the body grew to 87).
+TEST(Messages, TheFuzzCorpusSeedsAreTheGoldenFrames) {
+  EXPECT_EQ(file_bytes("fuzz/corpus/golden_hello.bin"), kGoldenHelloFrame);
+  EXPECT_EQ(file_bytes("fuzz/corpus/golden_telemetry.bin"), kGoldenTelemetryFrame);
+  Bytes two = kGoldenHelloFrame;
+  for (std::uint8_t b : {0x13, 0x37, 0xff, 0x00}) two.push_back(b);
+  two.insert(two.end(), kGoldenTelemetryFrame.begin(), kGoldenTelemetryFrame.end());
+  EXPECT_EQ(file_bytes("fuzz/corpus/two_frames_with_garbage.bin"), two);
 }
 
 TEST(Messages, TheBodySizesAreTheDocumentedOnes) {
