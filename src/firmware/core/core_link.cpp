@@ -270,12 +270,17 @@ void CoreLink::handle_commit(const p::Frame& frame) {
   const bool complete = upload_total_ != 0 && m.total_bytes == upload_total_ &&
                         upload_next_ == upload_total_ && upload_.store->finish();
   upload_total_ = 0;  // one commit per upload, valid or not
+  // Checked into the staging copy alone; kept for the next boot (the
+  // store's commit) and only then put to use, so that a refusal or a store
+  // that cannot keep it changes nothing.
   if (!complete || sensing::crc32(upload_.store->data(), m.total_bytes) != m.crc32 ||
-      sensing::parse_tables(upload_.store->data(), m.total_bytes, upload_.staging, upload_.active)
-              .status != sensing::TablesStatus::kOk) {
+      sensing::parse_tables(upload_.store->data(), m.total_bytes, upload_.staging, upload_.staging)
+              .status != sensing::TablesStatus::kOk ||
+      !upload_.store->commit()) {
     send_nack(seq, p::NackReason::kTableInvalid);
     return;
   }
+  *upload_.active = *upload_.staging;
   send_result(seq, core_.tables_replaced());
 }
 

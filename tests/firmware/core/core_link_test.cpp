@@ -228,6 +228,7 @@ class RamTableStore : public TableStore {
   std::size_t capacity() const override { return bytes.size(); }
   bool begin(std::size_t total) override {
     ++begins;
+    committed_ = false;
     return total <= bytes.size();
   }
   bool write(std::size_t offset, const std::uint8_t* data, std::size_t size) override {
@@ -236,9 +237,13 @@ class RamTableStore : public TableStore {
     return true;
   }
   bool finish() override { return true; }
+  bool commit() override { return committed_ = !refuse_commit; }
+  bool committed() const override { return committed_; }
   const std::uint8_t* data() const override { return bytes.data(); }
   std::vector<std::uint8_t> bytes = std::vector<std::uint8_t>(8192);
   int begins = 0;
+  bool refuse_commit = false;  // a store that cannot keep the blob
+  bool committed_ = false;
 };
 
 struct UploadRig {
@@ -318,7 +323,9 @@ TEST(CoreLinkUpload, AValidUploadReplacesTheTablesOnlyAtTheCommit) {
   const std::vector<std::uint8_t> blob = blob_of(next);
   ASSERT_TRUE(r.send_chunks(blob, 0, blob.size(), 199));  // odd chunk sizes
   EXPECT_EQ(r.tables.detect_threshold_counts, next.detect_threshold_counts - 1.0f);  // not yet
+  EXPECT_FALSE(r.store.committed());
   EXPECT_TRUE(r.acked(r.commit(blob, crc_of(blob))));
+  EXPECT_TRUE(r.store.committed());  // kept for the next boot
   EXPECT_EQ(r.tables.detect_threshold_counts, next.detect_threshold_counts);
   EXPECT_EQ(blob_of(r.tables), blob);
   EXPECT_EQ(r.core.state(), State::kIdle);
@@ -364,6 +371,17 @@ TEST(CoreLinkUpload, BadUploadsAreRefusedAndLeaveTheTablesInUse) {
     EXPECT_FALSE(r.acked(r.commit(invalid_blob, crc_of(invalid_blob))));
     EXPECT_EQ(blob_of(r.tables), before);
   }
+
+  // A store that cannot keep a good blob for the next boot: refused, and
+  // nothing changes (the tables are put to use only once kept). None of the
+  // refused uploads above was committed either.
+  EXPECT_FALSE(r.store.committed());
+  r.store.refuse_commit = true;
+  ASSERT_TRUE(r.send_chunks(blob, 0, blob.size()));
+  EXPECT_FALSE(r.acked(r.commit(blob, crc_of(blob))));
+  EXPECT_EQ(r.answers.reasons.back(), p::NackReason::kTableInvalid);
+  EXPECT_EQ(blob_of(r.tables), before);
+  r.store.refuse_commit = false;
 
   // Too large for the store.
   p::TableChunk big;

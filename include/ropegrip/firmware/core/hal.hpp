@@ -62,6 +62,11 @@ class TableStore {
   virtual bool write(std::size_t offset, const std::uint8_t* data, std::size_t size) = 0;
   // Flushes a partly filled write unit after the last chunk.
   virtual bool finish() = 0;
+  // The finished blob passed every check: keep it for the next boot. Until
+  // then, and from the next begin(), committed() is false, so a reset never
+  // boots a half-written or refused upload.
+  virtual bool commit() = 0;
+  virtual bool committed() const = 0;
   virtual const std::uint8_t* data() const = 0;
 
  protected:

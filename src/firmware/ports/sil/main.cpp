@@ -48,17 +48,23 @@ class RamTableStore : public fw::core::TableStore {
  public:
   virtual ~RamTableStore() = default;
   std::size_t capacity() const override { return bytes_.size(); }
-  bool begin(std::size_t total_bytes) override { return total_bytes <= bytes_.size(); }
+  bool begin(std::size_t total_bytes) override {
+    committed_ = false;
+    return total_bytes <= bytes_.size();
+  }
   bool write(std::size_t offset, const std::uint8_t* data, std::size_t size) override {
     if (offset > bytes_.size() || size > bytes_.size() - offset) return false;
     std::copy(data, data + size, bytes_.begin() + static_cast<std::ptrdiff_t>(offset));
     return true;
   }
   bool finish() override { return true; }
+  bool commit() override { return committed_ = true; }
+  bool committed() const override { return committed_; }
   const std::uint8_t* data() const override { return bytes_.data(); }
 
  private:
   std::vector<std::uint8_t> bytes_ = std::vector<std::uint8_t>(16384);
+  bool committed_ = false;
 };
 
 // The tables the virtual board boots with: a blob file, the config's

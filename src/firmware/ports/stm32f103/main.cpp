@@ -59,6 +59,7 @@ struct Diagnostics {
   BaudStatus baud = BaudStatus::kOk;
   AdcStatus adc = AdcStatus::kOk;
   IwdgStatus watchdog = IwdgStatus::kOk;
+  bool stored_committed = false;  // the table area holds a committed upload
   sensing::TablesStatus stored_tables = sensing::TablesStatus::kOk;  // kOk: the upload runs
   std::uint32_t reset_csr = 0;
   // Updated about once a second:
@@ -137,9 +138,14 @@ int main() {
       devices::flash(), reinterpret_cast<volatile std::uint16_t*>(board::kTableAreaBase),
       board::kTableAreaBase, board::kTableAreaBytes);
   static FlashTableStore store(table_flash);
-  ropegrip_diag.stored_tables =
-      sensing::parse_tables(store.data(), store.capacity(), &g_staging_tables, &g_active_tables)
-          .status;
+  // Only a committed upload: one that was cut off, refused or never
+  // committed (begin() erased the marker) falls back to the built-in tables.
+  ropegrip_diag.stored_committed = store.committed();
+  ropegrip_diag.stored_tables = ropegrip_diag.stored_committed
+                                    ? sensing::parse_tables(store.data(), store.capacity(),
+                                                            &g_staging_tables, &g_active_tables)
+                                          .status
+                                    : sensing::TablesStatus::kTooShort;
   if (ropegrip_diag.stored_tables != sensing::TablesStatus::kOk)
     g_active_tables = ropegrip::firmware::kDefaultTables;
 

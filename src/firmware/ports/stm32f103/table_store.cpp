@@ -15,9 +15,17 @@ bool FlashTableStore::begin(std::size_t total_bytes) {
   last_error_ = FlashStatus::kOk;
   if (total_bytes == 0 || total_bytes > capacity() || flash_.size() / kFlashPageBytes > kMaxPages)
     return fail(FlashStatus::kOutOfRange);
-  // Page 0 always: the old blob's header goes first.
+  // Page 0 always: the old blob's header goes first; and the commit marker's
+  // page (the last), so that a reset from here on boots the built-in tables
+  // until this upload is committed.
   if (const FlashStatus s = flash_.erase_page(0); s != FlashStatus::kOk) return fail(s);
   erased_pages_ = 1;
+  const std::size_t last = flash_.size() / kFlashPageBytes - 1;
+  if (last > 0 && !flash_.page_blank(last * kFlashPageBytes)) {
+    if (const FlashStatus s = flash_.erase_page(last * kFlashPageBytes); s != FlashStatus::kOk)
+      return fail(s);
+  }
+  erased_pages_ |= 1u << last;
   total_ = total_bytes;
   active_ = true;
   return true;
@@ -54,6 +62,22 @@ bool FlashTableStore::finish() {
   if (packer_.flush(&w) && !program(w)) return false;
   active_ = false;  // the next upload starts with begin()
   return true;
+}
+
+bool FlashTableStore::commit() {
+  if (active_ || committed()) return committed();  // an upload still open, or done already
+  const std::size_t at = flash_.size() - kMarkerBytes;
+  for (int i = 0; i < 2; ++i) {
+    if (const FlashStatus s = flash_.program(at + 2 * static_cast<std::size_t>(i), kMarker[i]);
+        s != FlashStatus::kOk)
+      return fail(s);
+  }
+  return committed();
+}
+
+bool FlashTableStore::committed() const {
+  const volatile std::uint16_t* m = flash_.memory() + (flash_.size() - kMarkerBytes) / 2;
+  return m[0] == kMarker[0] && m[1] == kMarker[1];
 }
 
 const std::uint8_t* FlashTableStore::data() const {

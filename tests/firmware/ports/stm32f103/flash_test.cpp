@@ -125,7 +125,7 @@ class TableStoreTest : public FlashTest {
 };
 
 TEST_F(TableStoreTest, OddChunksLandByteExact) {
-  EXPECT_EQ(store.capacity(), 8192u);
+  EXPECT_EQ(store.capacity(), 8192u - 4u);  // the last word is the commit marker
   const std::vector<std::uint8_t> blob = random_blob(3001, 1);
   ASSERT_TRUE(upload(blob)) << to_string(store.last_error());
   EXPECT_EQ(std::memcmp(store.data(), blob.data(), blob.size()), 0);
@@ -140,7 +140,8 @@ TEST_F(TableStoreTest, ErasesEachPageItReachesOnce) {
   const std::vector<std::uint8_t> blob = random_blob(5724 + 14, 2);  // a table blob's size
   ASSERT_TRUE(upload(blob));
   EXPECT_EQ(std::memcmp(store.data(), blob.data(), blob.size()), 0);
-  EXPECT_EQ(chip.flash_erases, 6);  // ⌈5738 / 1024⌉; pages 6, 7 keep their old data
+  // ⌈5738 / 1024⌉ and the marker's page 7; page 6 keeps its old data.
+  EXPECT_EQ(chip.flash_erases, 7);
   EXPECT_EQ(chip.flash_memory[6 * 512], 0x0000);
   EXPECT_EQ(chip.flash_violations, 0);
   // A second upload over the first.
@@ -148,6 +149,30 @@ TEST_F(TableStoreTest, ErasesEachPageItReachesOnce) {
   ASSERT_TRUE(upload(again));
   EXPECT_EQ(std::memcmp(store.data(), again.data(), again.size()), 0);
   EXPECT_EQ(chip.flash_violations, 0);
+}
+
+// Boot takes a stored blob only once it is committed (the last word of the
+// area): an upload never committed, or a new one begun, leaves the board on
+// its built-in tables after a reset.
+TEST_F(TableStoreTest, OnlyACommittedUploadIsKeptForTheNextBoot) {
+  EXPECT_FALSE(store.committed());  // blank flash
+  const std::vector<std::uint8_t> blob = random_blob(3000, 6);
+  ASSERT_TRUE(store.begin(blob.size()));
+  ASSERT_TRUE(store.write(0, blob.data(), blob.size()));
+  EXPECT_FALSE(store.commit());  // still open: no finish() yet
+  ASSERT_TRUE(store.finish());
+  EXPECT_FALSE(store.committed());
+  ASSERT_TRUE(store.commit());
+  EXPECT_TRUE(store.committed());
+  EXPECT_TRUE(store.commit());  // once is enough
+  EXPECT_EQ(std::memcmp(store.data(), blob.data(), blob.size()), 0);
+  EXPECT_EQ(chip.flash_violations, 0);
+  // A new upload begins: the old one is no longer kept, whatever follows.
+  ASSERT_TRUE(store.begin(100));
+  EXPECT_FALSE(store.committed());
+  ASSERT_TRUE(upload(random_blob(100, 7)));
+  EXPECT_FALSE(store.committed());
+  EXPECT_FALSE(store.begin(store.capacity() + 1));  // the marker is not the blob's
 }
 
 TEST_F(TableStoreTest, BeginWipesTheOldHeaderAtOnce) {

@@ -62,10 +62,15 @@ class FlashTableStore final : public core::TableStore {
 
   explicit FlashTableStore(FlashController& flash) : flash_(flash) {}
 
-  std::size_t capacity() const override { return flash_.size(); }
+  // The area less its last word, the commit marker.
+  static constexpr std::size_t kMarkerBytes = 4;
+  static constexpr std::uint16_t kMarker[2] = {0xC0DE, 0x7AB1};
+  std::size_t capacity() const override { return flash_.size() - kMarkerBytes; }
   bool begin(std::size_t total_bytes) override;
   bool write(std::size_t offset, const std::uint8_t* data, std::size_t size) override;
   bool finish() override;
+  bool commit() override;
+  bool committed() const override;
   // The window, memory-mapped (valid between uploads and after finish()).
   const std::uint8_t* data() const override;
 
