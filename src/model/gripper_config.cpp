@@ -314,7 +314,9 @@ GripperConfig parse_table(const toml::table& root, const std::string& source) {
                           "tables");
       }
     }
-    c.rope.pulley_radius_mm = r.number("pulley_radius_mm", {0.0, 100.0, true, false, "mm"});
+    // Below half a millimetre no rope wraps a pulley (and 1e-300 read every
+    // code as 0 without a word).
+    c.rope.pulley_radius_mm = r.number("pulley_radius_mm", {0.5, 100.0, false, false, "mm"});
     c.rope.spring_tension_n = r.number("spring_tension_n", {0.0, 100.0, false, false, "N"});
     if (waypoints != nullptr && c.rope.routing == RopeRouting::kCustom) {
       read_waypoints(*waypoints, source, c.rope);
@@ -324,7 +326,9 @@ GripperConfig parse_table(const toml::table& root, const std::string& source) {
   {
     TableReader r(require_table(root, "sensor", source), "sensor", source);
     c.sensor.adc_bits = r.integer("adc_bits", 6, 24);
-    c.sensor.range_deg = r.number("range_deg", {0.0, 3600.0, true, false, "deg"});
+    // An angle sensor spans at least a degree (1e-300 made every count 2e308
+    // counts/rad and "no blind spots").
+    c.sensor.range_deg = r.number("range_deg", {1.0, 3600.0, false, false, "deg"});
     c.sensor.noise_lsb = r.number("noise_lsb", {0.0, 1000.0, false, false, "ADC counts"});
     c.sensor.blind_spot_counts_per_n =
         r.number("blind_spot_counts_per_n", {0.0, 1e6, false, false, "counts/N"});

@@ -155,6 +155,19 @@ TEST(GripperConfig, NonFiniteValues) {
   }
 }
 
+// Values that used to pass and then gave silent nonsense: a 1e-300 degree
+// sensor read every code as 0, a 1e-300 mm pulley likewise.
+TEST(GripperConfig, ASensorRangeOrPulleyTooSmallToMeanAnythingIsRejected) {
+  const std::string range = error_of(with_line("range_deg", "range_deg = 1e-300"));
+  EXPECT_NE(range.find("sensor.range_deg = 1e-300: expected a finite number >= 1"),
+            std::string::npos)
+      << range;
+  const std::string pulley = error_of(with_line("pulley_radius_mm", "pulley_radius_mm = 0.25"));
+  EXPECT_NE(pulley.find("rope.pulley_radius_mm = 0.25: expected a finite number >= 0.5"),
+            std::string::npos)
+      << pulley;
+}
+
 TEST(GripperConfig, ZeroThicknessIsRejected) {
   const std::string e = error_of(with_line("flank_thickness_mm", "flank_thickness_mm = 0"));
   EXPECT_NE(e.find("finger.flank_thickness_mm = 0: expected a finite number > 0"),
