@@ -18,6 +18,15 @@ int run_calibrate(const CalibrateOptions& o) {
   calibration::ModulusFit fit;
   try {
     const bool reference_free = o.object_stiffness_n_per_mm > 0.0 || o.object_diameter_mm > 0.0;
+    for (std::size_t i = 0; i < o.logs.size(); ++i) {
+      // The same log twice would count its samples twice.
+      for (std::size_t j = 0; j < i; ++j) {
+        std::error_code ec;
+        if (o.logs[i] == o.logs[j] || std::filesystem::equivalent(o.logs[i], o.logs[j], ec))
+          throw UsageError("logs: " + o.logs[i] + " is given twice (as " + o.logs[j] +
+                           "); expected each grasp once");
+      }
+    }
     for (const std::string& path : o.logs) {
       grasps.push_back(calibration::read_grasp_csv(path, reference_free
                                                              ? calibration::Reference::kOptional

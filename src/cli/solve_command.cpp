@@ -25,6 +25,11 @@ double parse_number(const std::string& text, const std::string& spec, const char
     throw UsageError("--load " + spec + ": " + what + " = '" + text +
                      "': expected a finite number");
   }
+  // A finger breaks long before; larger values overflow the solve to NaN.
+  if (std::fabs(v) > 1e6) {
+    throw UsageError("--load " + spec + ": " + what + " = '" + text +
+                     "': expected at most 1e6 (N or N·mm) in size");
+  }
   return v;
 }
 
@@ -174,9 +179,12 @@ int run_solve(const SolveOptions& options) {
       report = twin::solve_static(frame, data, f, options.steps);
       require_converged(report, "nonlinear solve");
     } else {
-      if (!(options.indenter_radius_mm > 0.0) || !std::isfinite(options.indenter_radius_mm)) {
+      // The twin samples the flank's surface every 0.4 mm or so (8 samples an
+      // element): a smaller circle can fall between them and read 0 N.
+      if (!(options.indenter_radius_mm >= 1.0) || !std::isfinite(options.indenter_radius_mm)) {
         throw UsageError("--indenter-radius-mm " + std::to_string(options.indenter_radius_mm) +
-                         ": expected a positive radius in mm");
+                         ": expected a radius of at least 1 mm (the twin's contact samples are "
+                         "about 0.4 mm apart)");
       }
       if (!g.is_contact_node(options.indent_node)) {
         throw UsageError("--indent-node " + std::to_string(options.indent_node) +

@@ -4,6 +4,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
@@ -208,8 +209,10 @@ ExperimentResult run_experiment(const model::GripperConfig& config, const Experi
         std::lock_guard<std::mutex> g(lock);
         if (failure.empty()) {
           failure_is_input = dynamic_cast<const std::invalid_argument*>(&e) != nullptr;
-          failure = "case D = " + std::to_string(c.diameter_mm) + " mm, node " +
-                    std::to_string(c.node) + ": " + e.what();
+          char diameter[32];
+          std::snprintf(diameter, sizeof diameter, "%g", c.diameter_mm);
+          failure = std::string("case D = ") + diameter + " mm, node " + std::to_string(c.node) +
+                    ": " + e.what();
         }
       }
       std::lock_guard<std::mutex> g(lock);

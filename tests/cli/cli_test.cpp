@@ -436,3 +436,30 @@ TEST(Cli, TablesRefusesOnePathForTheBlobAndTheHeader) {
 }
 
 }  // namespace
+
+namespace {
+
+// Inputs that used to give an answer that was no answer, now refused by
+// name: a load that overflows the solve to NaN, an indenter smaller than the
+// twin's contact samples (0 N), one log counted twice.
+TEST(Cli, InputsThatGaveNoAnswerAreRefused) {
+  const CliRun load = run("solve --load 9:1e308,1e308");
+  EXPECT_EQ(load.status, 2);
+  EXPECT_NE(load.err.find("expected at most 1e6"), std::string::npos) << load.err;
+  const CliRun small = run("solve --indenter-radius-mm 0.1 --indent-node 13 --indent-mm 2");
+  EXPECT_EQ(small.status, 2);
+  EXPECT_NE(small.err.find("--indenter-radius-mm"), std::string::npos) << small.err;
+  EXPECT_NE(small.err.find("at least 1 mm"), std::string::npos) << small.err;
+  const std::string log =
+      ::testing::TempDir() + "/ropegrip_cli_twice_" + std::to_string(::getpid()) + ".csv";
+  ASSERT_EQ(run("simulate --diameter-mm 90 --contact-node 13 --out " + log).status, 0);
+  const CliRun twice = run("calibrate " + log + " " + log);
+  EXPECT_EQ(twice.status, 2);
+  EXPECT_NE(twice.err.find("is given twice"), std::string::npos) << twice.err;
+  // A case the twin cannot place names its diameter as written.
+  const CliRun place = run("experiment --diameters-mm 60 --nodes 14");
+  EXPECT_EQ(place.status, 2);
+  EXPECT_NE(place.err.find("case D = 60 mm, node 14"), std::string::npos) << place.err;
+}
+
+}  // namespace
