@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -234,6 +235,29 @@ void read_waypoints(const toml::array& list, const std::string& source, RopePara
   }
 }
 
+// The models assemble dense matrices of the mesh: bound the element count
+// (2 flanks of crossbeams + 1 segments and the crossbeams themselves) before
+// a 30-crossbeam finger at 64 elements a segment takes 7 GB.
+constexpr int kMaxMeshElements = 1000;
+
+void check_mesh_size(const GripperConfig& c) {
+  const int segments = 3 * c.finger.crossbeams + 2;
+  const struct {
+    const char* key;
+    int per_segment;
+  } meshes[] = {{"mesh.elements_per_segment", c.mesh.elements_per_segment},
+                {"twin.elements_per_segment", c.twin.elements_per_segment}};
+  for (const auto& m : meshes) {
+    if (segments * m.per_segment > kMaxMeshElements) {
+      throw ConfigError(c.source + ": " + m.key + " = " + std::to_string(m.per_segment) +
+                        " with finger.crossbeams = " + std::to_string(c.finger.crossbeams) +
+                        " makes " + std::to_string(segments * m.per_segment) + " elements (" +
+                        std::to_string(segments) + " segments); expected at most " +
+                        std::to_string(kMaxMeshElements));
+    }
+  }
+}
+
 // The slider-crank must reach the sleeve at the open angle and keep closing
 // the finger over the whole travel.
 void check_linkage(const GripperConfig& c) {
@@ -388,6 +412,7 @@ GripperConfig parse_table(const toml::table& root, const std::string& source) {
   // Geometry that cannot exist is a configuration error too.
   (void)build_finger_geometry(c);
   check_linkage(c);
+  check_mesh_size(c);
   return c;
 }
 
@@ -525,12 +550,23 @@ GripperConfig parse_gripper_config(std::string_view text, const std::string& sou
 }
 
 std::string read_config_text(const std::string& path) {
+  // A configuration is a few kilobytes; more than a mebibyte is not one
+  // (/dev/zero used to be read until memory ran out).
+  constexpr std::size_t kMaxConfigBytes = 1 << 20;
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw ConfigError(path + ": is a directory; expected a configuration file (TOML)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path + ": cannot open the configuration file");
-  std::ostringstream text;
-  text << in.rdbuf();
+  std::string text(kMaxConfigBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
   if (in.bad()) throw ConfigError(path + ": cannot read the configuration file");
-  return text.str();
+  const auto size = static_cast<std::size_t>(in.gcount());
+  if (size > kMaxConfigBytes)
+    throw ConfigError(path + ": more than " + std::to_string(kMaxConfigBytes) +
+                      " bytes; expected a configuration file (TOML, a few kilobytes)");
+  text.resize(size);
+  return text;
 }
 
 GripperConfig load_gripper_config(const std::string& path) {

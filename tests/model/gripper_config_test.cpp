@@ -157,6 +157,38 @@ TEST(GripperConfig, NonFiniteValues) {
 
 // Values that used to pass and then gave silent nonsense: a 1e-300 degree
 // sensor read every code as 0, a 1e-300 mm pulley likewise.
+// A mesh the dense models cannot hold, and files that are no
+// configuration, are refused up front (they ran out of memory before).
+TEST(GripperConfig, TooManyElementsAndFilesThatAreNoConfigAreRefused) {
+  model::GripperConfig c = load_preset("paper");
+  std::string text = to_toml(c);
+  const std::string twin_line =
+      "elements_per_segment = " + std::to_string(c.twin.elements_per_segment);
+  ASSERT_NE(text.rfind(twin_line), std::string::npos);
+  text.replace(text.rfind(twin_line), twin_line.size(), "elements_per_segment = 44");
+  try {
+    parse_gripper_config(text, "big.toml");
+    ADD_FAILURE();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("twin.elements_per_segment = 44 with finger.crossbeams = "
+                                         "7 makes 1012 elements"),
+              std::string::npos)
+        << e.what();
+  }
+  try {
+    load_gripper_config("/dev/zero");
+    ADD_FAILURE();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("more than 1048576 bytes"), std::string::npos) << e.what();
+  }
+  try {
+    load_gripper_config(::testing::TempDir());
+    ADD_FAILURE();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
+}
+
 TEST(GripperConfig, ASensorRangeOrPulleyTooSmallToMeanAnythingIsRejected) {
   const std::string range = error_of(with_line("range_deg", "range_deg = 1e-300"));
   EXPECT_NE(range.find("sensor.range_deg = 1e-300: expected a finite number >= 1"),
