@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "commands.hpp"
+#include "ropegrip/twin/gripper_twin.hpp"
 
 namespace {
 
@@ -275,6 +276,12 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const cli::UsageError& e) {
     std::cerr << "ropegrip: " << e.what() << "\n";
+    return 2;
+  } catch (const twin::GraspFailure& e) {
+    // The input asks for a grasp the twin cannot follow: the user's to change.
+    std::cerr << "ropegrip: the twin cannot run this grasp: " << e.what()
+              << " (the configuration or the case asks for more than the model follows: a "
+                 "smaller final force, another object or node, or the finger's geometry)\n";
     return 2;
   } catch (const std::exception& e) {
     std::cerr << "ropegrip: internal error: " << e.what() << "\n";

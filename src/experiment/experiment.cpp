@@ -186,6 +186,7 @@ ExperimentResult run_experiment(const model::GripperConfig& config, const Experi
   int done = 0;
   std::string failure;
   bool failure_is_input = false;
+  bool failure_is_grasp = false;
   auto work = [&] {
     for (size_t k = next++; k < result.cases.size(); k = next++) {
       CaseResult& c = result.cases[k];
@@ -209,6 +210,7 @@ ExperimentResult run_experiment(const model::GripperConfig& config, const Experi
         std::lock_guard<std::mutex> g(lock);
         if (failure.empty()) {
           failure_is_input = dynamic_cast<const std::invalid_argument*>(&e) != nullptr;
+          failure_is_grasp = dynamic_cast<const twin::GraspFailure*>(&e) != nullptr;
           char diameter[32];
           std::snprintf(diameter, sizeof diameter, "%g", c.diameter_mm);
           failure = std::string("case D = ") + diameter + " mm, node " + std::to_string(c.node) +
@@ -226,6 +228,7 @@ ExperimentResult run_experiment(const model::GripperConfig& config, const Experi
   for (std::thread& th : pool) th.join();
   if (!failure.empty()) {
     if (failure_is_input) throw std::invalid_argument(failure);
+    if (failure_is_grasp) throw twin::GraspFailure(failure);
     throw std::runtime_error(failure);
   }
   result.grasps_seconds = seconds_since(t1);

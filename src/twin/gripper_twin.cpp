@@ -161,7 +161,7 @@ GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& gr
     reset(f.data);
     const NewtonReport rest =
         solve_static(f.frame, f.data, f.zero_load, 1, NewtonOptions{}, {&f.rope_term});
-    if (!rest.converged) throw std::runtime_error("twin: rope-tension rest state: " + rest.reason);
+    if (!rest.converged) throw GraspFailure("twin: rope-tension rest state: " + rest.reason);
     f.rest_rope_mm = model::rope_length_mm(f.rope, f.mesh, f.data.q);
   }
 }
@@ -235,9 +235,8 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
       f.q_last = f.q_scratch;
       f.last_step_rad = step_rad;
       if (!r.converged) {
-        throw std::runtime_error("twin: finger " + std::to_string(i + 1) +
-                                 " at t = " + fmt(time_s) + " s, travel " + fmt(travel) +
-                                 " mm: no equilibrium (" + r.reason + ")");
+        throw GraspFailure("twin: finger " + std::to_string(i + 1) + " at t = " + fmt(time_s) +
+                           " s, travel " + fmt(travel) + " mm: no equilibrium (" + r.reason + ")");
       }
       out.newton_iterations = r.iterations;
     }
@@ -308,14 +307,14 @@ Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centr
         solve_static(f.frame, f.data, f.zero_load, 1, solver_options_, {&f.rope_term, &f.contact});
     *iterations += rep.iterations;
     if (!rep.converged) {
-      throw std::runtime_error("twin: finger " + std::to_string(finger + 1) + " at t = " +
-                               fmt(time_s) + " s: no equilibrium with the object's give " +
-                               fmt(f.give_mm) + " mm (" + rep.reason + ")");
+      throw GraspFailure("twin: finger " + std::to_string(finger + 1) + " at t = " + fmt(time_s) +
+                         " s: no equilibrium with the object's give " + fmt(f.give_mm) + " mm (" +
+                         rep.reason + ")");
     }
     at = next;
   }
-  throw std::runtime_error("twin: finger " + std::to_string(finger + 1) + " at t = " + fmt(time_s) +
-                           " s: the compliant object's give did not settle");
+  throw GraspFailure("twin: finger " + std::to_string(finger + 1) + " at t = " + fmt(time_s) +
+                     " s: the compliant object's give did not settle");
 }
 
 TrapezoidMove::TrapezoidMove(double steps_per_mm, double speed, double acceleration)
@@ -398,7 +397,7 @@ GraspRun simulate_grasp(const model::GripperConfig& config, const GraspCase& gra
       if (t - stopped_at >= config.grasp.hold_s) return run;
     }
     if (run.force_reached_tick < 0 && position >= target) {
-      throw std::runtime_error(
+      throw GraspFailure(
           "the object was not gripped to " + fmt(config.grasp.final_force_n, 2) +
           " N per finger within linkage.max_travel_mm = " + fmt(config.linkage.max_travel_mm) +
           " mm of sleeve travel (mean force reached " + fmt(mean_force, 2) + " N)");

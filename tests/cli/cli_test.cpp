@@ -463,3 +463,24 @@ TEST(Cli, InputsThatGaveNoAnswerAreRefused) {
 }
 
 }  // namespace
+
+namespace {
+
+// A grasp the twin cannot follow (60 N from a finger made for 10) is the
+// input's doing: status 2 and what to change, not "internal error".
+TEST(Cli, AGraspTheTwinCannotFollowIsNamedAsTheInputs) {
+  const CliRun preset = run("config --preset paper");
+  ASSERT_EQ(preset.status, 0);
+  std::string text = preset.out;
+  const std::size_t at = text.find("final_force_n = ");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, text.find('\n', at) - at, "final_force_n = 60.0");
+  const std::string path = write_temp("ropegrip_cli_60n.toml", text);
+  const CliRun r = run("simulate --config " + path + " --diameter-mm 90 --contact-node 13");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("the twin cannot run this grasp"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("no equilibrium"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+}
+
+}  // namespace

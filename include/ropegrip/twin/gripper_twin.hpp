@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -139,6 +140,14 @@ class TrapezoidMove {
 // One whole grasp on the twin: open → close at the profile → contact → stop
 // when the mean true force reaches the final force → hold. Every control
 // tick is one sample.
+// The twin could not follow the grasp its config and case ask for: no
+// equilibrium (a force or a deflection beyond what the model carries), the
+// object not gripped within the travel, no rest state. A consequence of the
+// input, named with its numbers; not a defect of the program.
+struct GraspFailure : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 struct GraspRun {
   std::vector<TwinSample> samples;
   long first_contact_tick = -1;  // first tick with any finger in contact
