@@ -130,6 +130,7 @@ class PendingFile {
 
  private:
   std::string option_, path_, temporary_;
+  bool started_ = false;  // the temporary was (being) written
   bool written_ = false;
   bool committed_ = false;
 };

@@ -16,10 +16,13 @@ PendingFile::PendingFile(std::string option, std::string path)
     : option_(std::move(option)), path_(std::move(path)), temporary_(path_ + ".partial") {}
 
 PendingFile::~PendingFile() {
-  if (!committed_) std::remove(temporary_.c_str());
+  // Only a temporary this file made (an unused PendingFile has no path).
+  if (started_ && !committed_) std::remove(temporary_.c_str());
 }
 
 void PendingFile::write(const std::string& content, bool binary) {
+  if (path_.empty()) throw UsageError(option_ + ": expected a file path, got an empty one");
+  started_ = true;
   std::ofstream out(temporary_, binary ? std::ios::out | std::ios::binary : std::ios::out);
   if (!out)
     throw UsageError(option_ + " " + path_ + ": cannot write the file (" + std::strerror(errno) +
