@@ -22,14 +22,14 @@ PendingFile::~PendingFile() {
 
 void PendingFile::write(const std::string& content, bool binary) {
   if (path_.empty()) throw UsageError(option_ + ": expected a file path, got an empty one");
-  started_ = true;
   std::ofstream out(temporary_, binary ? std::ios::out | std::ios::binary : std::ios::out);
   if (!out)
     throw UsageError(option_ + " " + path_ + ": cannot write the file (" + std::strerror(errno) +
                      ")");
+  started_ = true;  // from here the temporary is this file's own
   out.write(content.data(), static_cast<std::streamsize>(content.size()));
-  out.flush();
-  if (!out)
+  out.close();  // an error that shows only on close counts too
+  if (out.fail())
     throw UsageError(option_ + " " + path_ + ": writing failed after " +
                      std::to_string(content.size()) + " bytes were due; the file is untouched");
   written_ = true;

@@ -48,15 +48,18 @@ std::int32_t TrapezoidProfile::advance(std::int32_t target) {
   const float whole = std::floor(frac_);
   whole_ += static_cast<std::int32_t>(whole);
   frac_ -= whole;
-  // Arrival: reaching the target at a speed the next tick takes away, the
-  // position stays on it (the rest of that speed is less than a step's
-  // worth) and the speed runs down to 0. Faster (a target that came nearer
-  // than the drive can stop) it runs on past it, slowing down, and comes
-  // back.
+  // Arrival: reaching the target at a speed the next tick takes away (at
+  // most dv) or that it would stop from within less than a step
+  // (v²/2a + v·dt/2 < 1), the position stays on it and the speed runs down
+  // to 0 at dv a tick. Faster (a target that came nearer than the drive can
+  // stop) it runs on past it, slowing down, and comes back. (The bound of dv
+  // alone let float rounding at low accelerations run a fraction past a
+  // target below, which is a whole step there.)
   const float past = static_cast<float>(whole_ - target) + frac_;  // > 0: beyond, going up
   const bool reached = (dir > 0.0f && past >= 0.0f) || (dir < 0.0f && past <= 0.0f);
-  // (dv with 0.1 % for the rounding of the speed's sums of ±dv.)
-  if ((reached || dir == 0.0f) && std::fabs(speed_) <= 1.001f * dv) {
+  const float v = std::fabs(speed_);
+  if ((reached || dir == 0.0f) &&
+      (v <= 1.001f * dv || v * v / (2.0f * acceleration_) + 0.5f * v * dt_ < 1.0f)) {
     whole_ = target;
     frac_ = 0.0f;
   }

@@ -17,8 +17,12 @@ class TrapezoidProfile {
   // Still at `position`, stop request cleared.
   void reset(std::int32_t position);
   // One tick toward `target`: accelerates to the max speed, decelerates to
-  // stop on the target without overshoot (or, after stop_soon, to a stop as
-  // soon as possible). Returns the commanded position (floor of the exact one).
+  // stop on the target (or, after stop_soon, to a stop as soon as possible),
+  // the speed changing by at most acceleration · dt a tick. A target that
+  // came nearer than the drive can stop is passed and returned to; float
+  // rounding can do the same by 1–4 microsteps on a fixed target (13 of
+  // 4,000 random moves, none at the default limits; docs/firmware.md).
+  // Returns the commanded position (floor of the exact one).
   std::int32_t advance(std::int32_t target);
   void stop_soon() { stopping_ = true; }
   void resume() { stopping_ = false; }
