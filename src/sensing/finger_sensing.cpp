@@ -1,6 +1,7 @@
 #include "ropegrip/sensing/finger_sensing.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 namespace ropegrip::sensing {
@@ -758,6 +759,20 @@ void FingerSensing::prepare_readout(const SensingTables& t, int below) {
   readout_first_ = static_cast<std::int8_t>(a);
 }
 
+namespace {
+
+// Column j's turn over the segment of the onset the signal is on (rotation
+// units): from contact to level 0, or (second) from level 0 to level 1;
+// kNoOnsetTurn if the column does not reach that far.
+constexpr std::int32_t kNoOnsetTurn = INT32_MIN;
+
+inline std::int32_t onset_turn(const SensingTables& t, int j, bool second) {
+  if (t.column_levels[j] < (second ? 2 : 1)) return kNoOnsetTurn;
+  return second ? t.rotation[j][1] - t.rotation[j][0] : t.rotation[j][0];
+}
+
+}  // namespace
+
 bool FingerSensing::onset_window(const SensingTables& t, OnsetWindow* window) const {
   // The location fit with one datum: the wide line's slope now, read as the
   // turn that reaches the first level, level_counts[0] / slope. Each column
@@ -785,15 +800,14 @@ bool FingerSensing::onset_window(const SensingTables& t, OnsetWindow* window) co
   // that reaches the turn and the one before bracket it.
   int before = -1;
   for (int j = 0; j < t.column_count; ++j) {
-    if (t.column_levels[j] < (second ? 2 : 1)) continue;  // no response tabulated
-    const std::int32_t rj = second ? t.rotation[j][1] - t.rotation[j][0] : t.rotation[j][0];
+    const std::int32_t rj = onset_turn(t, j, second);
+    if (rj == kNoOnsetTurn) continue;  // no response tabulated
     if (rj >= reach) {
       const float r = static_cast<float>(rj);
       if (before < 0) {
         window->column = static_cast<float>(j);
       } else {
-        const float rb = static_cast<float>(second ? t.rotation[before][1] - t.rotation[before][0]
-                                                   : t.rotation[before][0]);
+        const float rb = static_cast<float>(onset_turn(t, before, second));
         const float u = r > rb ? (turn - rb) / (r - rb) : 1.0f;
         window->column = static_cast<float>(before) + u * static_cast<float>(j - before);
       }
@@ -829,10 +843,8 @@ void FingerSensing::estimate_model(const SensingTables& t) {
     for (int j = 0; j <= last; ++j) {
       const int levels = t.column_levels[j];
       if (windowed) {
-        if (levels < (window.second ? 2 : 1)) continue;
-        const std::int32_t rj =
-            window.second ? t.rotation[j][1] - t.rotation[j][0] : t.rotation[j][0];
-        if (rj < window.low || rj > window.high) continue;
+        const std::int32_t rj = onset_turn(t, j, window.second);
+        if (rj == kNoOnsetTurn || rj < window.low || rj > window.high) continue;
       }
       ++included;
       first_in = j < first_in ? j : first_in;
