@@ -79,8 +79,10 @@ int main(int argc, char** argv) {
   solve_cmd->add_option("--steps", solve_options.steps, "load increments of a nonlinear solve")
       ->check(CLI::Range(1, 100000));
   solve_cmd
-      ->add_option("--elements-per-segment", solve_options.elements_per_segment,
-                   "mesh of a nonlinear solve (default: twin.elements_per_segment)")
+      ->add_option(
+          "--elements-per-segment", solve_options.elements_per_segment,
+          "elements per segment, every segment alike, of a nonlinear solve (default: the twin's "
+          "graded mesh)")
       ->check(CLI::Range(1, 64));
   solve_cmd
       ->add_option("--indenter-radius-mm", solve_options.indenter_radius_mm,

@@ -63,7 +63,7 @@ json model_json(const FingerModel& m, const SensingMap& map) {
                         {"thickness_mm", s.thickness_mm}});
   }
   j["elements"] = elements;
-  j["mesh"] = {{"elements_per_segment", m.mesh.elements_per_segment},
+  j["mesh"] = {{"elements_per_segment", m.mesh.refinement.contact_flank},
                {"nodes", m.mesh.nodes_mm.size()},
                {"elements", m.mesh.elements.size()},
                {"dofs", m.frame.dof_count},
@@ -131,7 +131,7 @@ void print_text(const FingerModel& m, const SensingMap& map, int rows) {
   std::printf(
       "finger: %d crossbeams, %d interface nodes, %zu elements; mesh %d per segment = "
       "%zu elements, %d DOFs\n",
-      g.crossbeams, g.node_count, g.segments.size(), m.mesh.elements_per_segment,
+      g.crossbeams, g.node_count, g.segments.size(), m.mesh.refinement.contact_flank,
       m.mesh.elements.size(), m.frame.dof_count);
   std::printf("contact flank: %.3f mm long, %.2f deg to the base; E = %g MPa\n\n",
               g.contact_flank_length_mm,

@@ -163,8 +163,10 @@ int run_solve(const SolveOptions& options) {
         model::rope_length_mm(m.rope, m.mesh, q) - m.rope.undeformed_length_mm;
   } else {
     // Nonlinear: the twin's co-rotational finger on a refined mesh.
-    const int refinement = options.elements_per_segment > 0 ? options.elements_per_segment
-                                                            : m.config.twin.elements_per_segment;
+    const model::MeshRefinement refinement =
+        options.elements_per_segment > 0
+            ? model::MeshRefinement::uniform(options.elements_per_segment)
+            : m.config.twin.mesh;
     const model::FingerMesh mesh = model::build_finger_mesh(g, refinement);
     const model::RopeModel rope = model::build_rope_model(g, mesh, m.config.rope);
     const twin::NonlinearFrameModel frame =
@@ -173,7 +175,10 @@ int run_solve(const SolveOptions& options) {
     twin::reset(data);
     twin::NewtonReport report;
     j["solver"] = "nonlinear";
-    j["elements_per_segment"] = refinement;
+    j["mesh"] = {{"contact_flank_elements_per_segment", refinement.contact_flank},
+                 {"back_flank_elements_per_segment", refinement.back_flank},
+                 {"crossbeam_elements", refinement.crossbeam},
+                 {"elements", mesh.elements.size()}};
     if (!indenter) {
       const Eigen::VectorXd f = nodal_loads(options, g, frame.dof_count);
       report = twin::solve_static(frame, data, f, options.steps);

@@ -6,15 +6,21 @@
 namespace ropegrip::model {
 
 FingerMesh build_finger_mesh(const FingerGeometry& g, int elements_per_segment) {
+  return build_finger_mesh(g, MeshRefinement::uniform(elements_per_segment));
+}
+
+FingerMesh build_finger_mesh(const FingerGeometry& g, const MeshRefinement& refinement) {
   FingerMesh mesh;
   mesh.interface_node_count = g.node_count;
-  mesh.elements_per_segment = elements_per_segment;
+  mesh.refinement = refinement;
   mesh.nodes_mm = g.nodes_mm;
   mesh.clamped_nodes = {FingerMesh::mesh_node_of(g.back_foot_node),
                         FingerMesh::mesh_node_of(g.contact_foot_node)};
   mesh.contact_flank_length_mm = g.contact_flank_length_mm;
-  const int m = elements_per_segment;
   for (const FingerSegment& seg : g.segments) {
+    const int m = seg.kind == SegmentKind::kContactFlank ? refinement.contact_flank
+                  : seg.kind == SegmentKind::kBackFlank  ? refinement.back_flank
+                                                         : refinement.crossbeam;
     const int a = FingerMesh::mesh_node_of(seg.node_a);
     const int b = FingerMesh::mesh_node_of(seg.node_b);
     const Eigen::Vector2d pa = g.nodes_mm[static_cast<size_t>(a)];

@@ -242,19 +242,25 @@ constexpr int kMaxMeshElements = 1000;
 
 void check_mesh_size(const GripperConfig& c) {
   const int segments = 3 * c.finger.crossbeams + 2;
-  const struct {
-    const char* key;
-    int per_segment;
-  } meshes[] = {{"mesh.elements_per_segment", c.mesh.elements_per_segment},
-                {"twin.elements_per_segment", c.twin.elements_per_segment}};
-  for (const auto& m : meshes) {
-    if (segments * m.per_segment > kMaxMeshElements) {
-      throw ConfigError(c.source + ": " + m.key + " = " + std::to_string(m.per_segment) +
-                        " with finger.crossbeams = " + std::to_string(c.finger.crossbeams) +
-                        " makes " + std::to_string(segments * m.per_segment) + " elements (" +
-                        std::to_string(segments) + " segments); expected at most " +
-                        std::to_string(kMaxMeshElements));
-    }
+  const int linear =
+      MeshRefinement::uniform(c.mesh.elements_per_segment).element_count(c.finger.crossbeams);
+  if (linear > kMaxMeshElements) {
+    throw ConfigError(
+        c.source + ": mesh.elements_per_segment = " + std::to_string(c.mesh.elements_per_segment) +
+        " with finger.crossbeams = " + std::to_string(c.finger.crossbeams) + " makes " +
+        std::to_string(linear) + " elements (" + std::to_string(segments) +
+        " segments); expected at most " + std::to_string(kMaxMeshElements));
+  }
+  const MeshRefinement& t = c.twin.mesh;
+  const int twin = t.element_count(c.finger.crossbeams);
+  if (twin > kMaxMeshElements) {
+    throw ConfigError(
+        c.source +
+        ": twin.contact_flank_elements_per_segment = " + std::to_string(t.contact_flank) +
+        ", back_flank_elements_per_segment = " + std::to_string(t.back_flank) +
+        " and crossbeam_elements = " + std::to_string(t.crossbeam) +
+        " with finger.crossbeams = " + std::to_string(c.finger.crossbeams) + " make " +
+        std::to_string(twin) + " elements; expected at most " + std::to_string(kMaxMeshElements));
   }
 }
 
@@ -390,7 +396,13 @@ GripperConfig parse_table(const toml::table& root, const std::string& source) {
   }
   {
     TableReader r(require_table(root, "twin", source), "twin", source);
-    c.twin.elements_per_segment = r.integer("elements_per_segment", 1, 64);
+    r.forbid("elements_per_segment",
+             "the twin's mesh is graded: contact_flank_elements_per_segment, "
+             "back_flank_elements_per_segment and crossbeam_elements (docs/twin.md, \"Mesh of the "
+             "twin\")");
+    c.twin.mesh.contact_flank = r.integer("contact_flank_elements_per_segment", 1, 64);
+    c.twin.mesh.back_flank = r.integer("back_flank_elements_per_segment", 1, 64);
+    c.twin.mesh.crossbeam = r.integer("crossbeam_elements", 1, 64);
     c.twin.modulus_spread = r.number("modulus_spread", {0.0, 0.5, false, true, ""});
     c.twin.pivot_spread_mm = r.number("pivot_spread_mm", {0.0, 10.0, false, false, "mm"});
     c.twin.sensor_offset_counts =
@@ -658,7 +670,9 @@ std::string to_toml(const GripperConfig& c) {
                                    {"hold_s", c.grasp.hold_s}});
   root.insert(
       "twin",
-      toml::table{{"elements_per_segment", c.twin.elements_per_segment},
+      toml::table{{"contact_flank_elements_per_segment", c.twin.mesh.contact_flank},
+                  {"back_flank_elements_per_segment", c.twin.mesh.back_flank},
+                  {"crossbeam_elements", c.twin.mesh.crossbeam},
                   {"modulus_spread", c.twin.modulus_spread},
                   {"pivot_spread_mm", c.twin.pivot_spread_mm},
                   {"sensor_offset_counts", c.twin.sensor_offset_counts},

@@ -22,7 +22,7 @@ using model::sleeve_travel_mm;
 namespace {
 
 model::FingerMesh twin_mesh(const model::FingerGeometry& g, const model::GripperConfig& c) {
-  return model::build_finger_mesh(g, c.twin.elements_per_segment);
+  return model::build_finger_mesh(g, c.twin.mesh);
 }
 
 std::string fmt(double v, int precision = 3) {

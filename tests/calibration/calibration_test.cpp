@@ -130,7 +130,7 @@ struct CoarseCase {
 
 CoarseCase coarse_case(double modulus_error, double pulley_radius_error) {
   CoarseCase c{model::load_preset("paper"), {}, {}};
-  c.config.twin.elements_per_segment = 2;
+  c.config.twin.mesh = model::MeshRefinement::uniform(2);
   for (int node : {12, 14}) {
     twin::GraspCase g;
     g.diameter_mm = 90.0;
@@ -450,7 +450,7 @@ TEST(Calibration, WithoutAForceSensorAnObjectOfKnownStiffnessGivesTheModulus) {
 
 TEST(Calibration, TheReferenceFreeFitRefusesWhatCannotCalibrate) {
   model::GripperConfig config = model::load_preset("paper");
-  config.twin.elements_per_segment = 2;
+  config.twin.mesh = model::MeshRefinement::uniform(2);
   twin::GraspCase g;
   g.diameter_mm = 90.0;
   g.contact_node = 13;

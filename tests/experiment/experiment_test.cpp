@@ -12,7 +12,7 @@ namespace {
 
 model::GripperConfig short_config() {
   model::GripperConfig c = model::load_preset("paper");
-  c.twin.elements_per_segment = 2;  // coarse and fast; the chain is the same
+  c.twin.mesh = model::MeshRefinement::uniform(2);  // coarse and fast; the chain is the same
   c.grasp.final_force_n = 4.0;
   c.grasp.hold_s = 0.05;
   return c;

@@ -92,5 +92,31 @@ TEST(FingerMesh, RefinementKeepsTheInterfaceNumbering) {
   }
 }
 
+TEST(FingerMesh, AGradedMeshSplitsEachKindAsAsked) {
+  const FingerGeometry g = build_finger_geometry(load_preset("paper"));
+  const MeshRefinement r{4, 2, 1};
+  const FingerMesh mesh = build_finger_mesh(g, r);
+  // 8 contact-flank and 8 back-flank segments, 7 crossbeams.
+  EXPECT_EQ(mesh.elements.size(), static_cast<size_t>(8 * 4 + 8 * 2 + 7));
+  EXPECT_EQ(mesh.elements.size(), static_cast<size_t>(r.element_count(g.crossbeams)));
+  EXPECT_EQ(mesh.nodes_mm.size(), static_cast<size_t>(17 + 8 * 3 + 8 * 1));
+  EXPECT_EQ(mesh.contact_flank_elements.size(), 32u);
+  std::vector<int> per_segment(g.segments.size() + 1, 0);
+  for (const MeshElement& e : mesh.elements) ++per_segment[static_cast<size_t>(e.segment_id)];
+  for (const FingerSegment& s : g.segments) {
+    const int expected = s.kind == SegmentKind::kContactFlank ? 4
+                         : s.kind == SegmentKind::kBackFlank  ? 2
+                                                              : 1;
+    EXPECT_EQ(per_segment[static_cast<size_t>(s.id)], expected) << "segment " << s.id;
+  }
+  for (int id = 1; id <= 17; ++id) {
+    EXPECT_EQ(mesh.nodes_mm[static_cast<size_t>(FingerMesh::mesh_node_of(id))],
+              g.nodes_mm[static_cast<size_t>(id - 1)]);
+  }
+  // The preset's twin mesh is this kind of graded mesh.
+  EXPECT_EQ(load_preset("paper").twin.mesh.contact_flank, 4);
+  EXPECT_EQ(load_preset("paper").twin.mesh.crossbeam, 1);
+}
+
 }  // namespace
 }  // namespace ropegrip::model

@@ -161,17 +161,40 @@ TEST(GripperConfig, NonFiniteValues) {
 // configuration, are refused up front (they ran out of memory before).
 TEST(GripperConfig, TooManyElementsAndFilesThatAreNoConfigAreRefused) {
   model::GripperConfig c = load_preset("paper");
-  std::string text = to_toml(c);
-  const std::string twin_line =
-      "elements_per_segment = " + std::to_string(c.twin.elements_per_segment);
-  ASSERT_NE(text.rfind(twin_line), std::string::npos);
-  text.replace(text.rfind(twin_line), twin_line.size(), "elements_per_segment = 44");
+  c.mesh.elements_per_segment = 44;
   try {
-    parse_gripper_config(text, "big.toml");
+    parse_gripper_config(to_toml(c), "big.toml");
     ADD_FAILURE();
   } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("twin.elements_per_segment = 44 with finger.crossbeams = "
+    EXPECT_NE(std::string(e.what()).find("mesh.elements_per_segment = 44 with finger.crossbeams = "
                                          "7 makes 1012 elements"),
+              std::string::npos)
+        << e.what();
+  }
+  c = load_preset("paper");
+  c.twin.mesh = MeshRefinement::uniform(44);
+  try {
+    parse_gripper_config(to_toml(c), "big.toml");
+    ADD_FAILURE();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("twin.contact_flank_elements_per_segment = 44, "
+                                         "back_flank_elements_per_segment = 44 and "
+                                         "crossbeam_elements = 44 with finger.crossbeams = 7 make "
+                                         "1012 elements"),
+              std::string::npos)
+        << e.what();
+  }
+  // A config of the uniform twin mesh says what the key became.
+  std::string text = to_toml(load_preset("paper"));
+  const std::string graded = "contact_flank_elements_per_segment = 4";
+  ASSERT_NE(text.find(graded), std::string::npos);
+  text.replace(text.find(graded), graded.size(), "elements_per_segment = 4\n" + graded);
+  try {
+    parse_gripper_config(text, "old.toml");
+    ADD_FAILURE();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("twin.elements_per_segment = 4: not allowed here (the "
+                                         "twin's mesh is graded"),
               std::string::npos)
         << e.what();
   }

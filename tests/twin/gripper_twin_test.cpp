@@ -14,7 +14,7 @@ namespace {
 // mesh keeps them quick (docs/twin.md gives the mesh study).
 model::GripperConfig paper() {
   model::GripperConfig c = model::load_preset("paper");
-  c.twin.elements_per_segment = 2;
+  c.twin.mesh = model::MeshRefinement::uniform(2);
   return c;
 }
 
@@ -66,9 +66,9 @@ TEST(GripperTwin, AGraspClosesTouchesAtTheNodeAndReachesTheForce) {
 
 TEST(GripperTwin, AGraspThatStartsOnANodeRunsOnAFinerMesh) {
   // First contact exactly on a node, the paper's case, with 4 elements per
-  // segment (the sampled contact has no step there).
+  // contact-flank segment (the sampled contact has no step there).
   model::GripperConfig c = paper();
-  c.twin.elements_per_segment = 4;
+  c.twin.mesh.contact_flank = 4;
   GraspCase g;
   g.diameter_mm = 90.0;
   g.contact_node = 14;

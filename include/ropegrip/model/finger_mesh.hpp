@@ -1,6 +1,6 @@
 // The refined frame mesh of a finger: each segment of the interface geometry
-// split into several elements. Mesh nodes 0 … 2N+2 are the interface nodes
-// 1 … 2N+3 in order; interior nodes follow (DESIGN.md §2.1).
+// split into several elements, as many as its kind's refinement asks. Mesh nodes 0 … 2N+2 are the
+// interface nodes 1 … 2N+3 in order; interior nodes follow (DESIGN.md §2.1).
 #pragma once
 
 #include <Eigen/Core>
@@ -34,7 +34,7 @@ struct FingerMesh {
   std::vector<int> clamped_nodes;           // mesh nodes of interface nodes 1 and 2N+3
   std::vector<int> contact_flank_elements;  // tip→base, each with node_a toward the tip
   double contact_flank_length_mm = 0.0;
-  int elements_per_segment = 1;
+  MeshRefinement refinement;
 
   static int mesh_node_of(int interface_id) { return interface_id - 1; }
   int dof_count() const { return 3 * static_cast<int>(nodes_mm.size()); }
@@ -42,6 +42,8 @@ struct FingerMesh {
   ContactFlankLocation locate_on_contact_flank(double s_mm) const;
 };
 
+FingerMesh build_finger_mesh(const FingerGeometry& geometry, const MeshRefinement& refinement);
+// Every segment split alike (the linear model's mesh).
 FingerMesh build_finger_mesh(const FingerGeometry& geometry, int elements_per_segment);
 
 }  // namespace ropegrip::model

@@ -33,6 +33,23 @@ struct MeshParams {
   int elements_per_segment = 0;
 };
 
+// Frame elements per segment of each kind. The twin's mesh is graded: fine on
+// the contact flank, where the object touches and the contact rolls, coarse
+// on the back flank and the crossbeams, which carry only end loads and whose
+// refinement moves the rope signal by less than 0.15 % (docs/twin.md, "Mesh
+// of the twin").
+struct MeshRefinement {
+  int contact_flank = 1;  // elements per contact-flank segment
+  int back_flank = 1;     // elements per back-flank segment
+  int crossbeam = 1;      // elements per crossbeam
+  static MeshRefinement uniform(int per_segment) { return {per_segment, per_segment, per_segment}; }
+  bool is_uniform() const { return contact_flank == back_flank && back_flank == crossbeam; }
+  // Elements of a finger with this many crossbeams (N + 1 segments a flank).
+  int element_count(int crossbeams) const {
+    return (crossbeams + 1) * (contact_flank + back_flank) + crossbeams * crossbeam;
+  }
+};
+
 // A rope waypoint is fixed to the finger's base, or attached to an interface
 // node with a rigid offset that turns with the node (DESIGN.md §2.2).
 enum class WaypointAttachment { kBase, kNode };
@@ -96,9 +113,9 @@ struct GraspParams {
 // Digital twin only: the real gripper's departures from the design, which the
 // estimator never sees (DESIGN.md §2.3).
 struct TwinParams {
-  int elements_per_segment = 0;
-  double modulus_spread = 0.0;        // σ of each finger's E factor
-  double pivot_spread_mm = 0.0;       // σ of each finger's pivot radius
+  MeshRefinement mesh;           // of the twin's nonlinear finger, and so of the sensing tables
+  double modulus_spread = 0.0;   // σ of each finger's E factor
+  double pivot_spread_mm = 0.0;  // σ of each finger's pivot radius
   double sensor_offset_counts = 0.0;  // mean ADC code at rest
   double sensor_offset_spread_counts = 0.0;
   double reference_noise_n = 0.0;                 // σ of the object's force sensor

@@ -48,7 +48,7 @@ model::GripperConfig nominal_config(const model::GripperConfig& config, int elem
   // tables' force correction, not in their responses (else finger 1's
   // factor would be counted twice, and the others' against it).
   c.material.finger_modulus_factors = {1.0, 1.0, 1.0};
-  if (elements_per_segment > 0) c.twin.elements_per_segment = elements_per_segment;
+  if (elements_per_segment > 0) c.twin.mesh = model::MeshRefinement::uniform(elements_per_segment);
   return c;
 }
 

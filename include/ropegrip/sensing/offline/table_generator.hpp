@@ -20,7 +20,7 @@ struct TableOptions {
   int columns = kMaxColumns;
   int levels = kMaxLevels;
   double max_force_factor = 1.6;  // table reaches this × grasp.final_force_n
-  int elements_per_segment = 0;   // 0: the config's twin.elements_per_segment
+  int elements_per_segment = 0;   // every segment alike; 0: the config's twin mesh
   float smoothing_readings = 48.0f;
   int threads = 2;
 };
