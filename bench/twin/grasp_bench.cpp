@@ -17,15 +17,17 @@ using namespace ropegrip;
 
 // One 90 mm grasp with first contact at node state.range(0), repeated;
 // friction_coefficient < 0: the preset's.
-void time_one_grasp(benchmark::State& state, double friction_coefficient) {
-  const model::GripperConfig config = model::load_preset("paper");
+void time_one_grasp(benchmark::State& state, double friction_coefficient, int solver_threads = 1,
+                    const model::MeshRefinement* mesh = nullptr) {
+  model::GripperConfig config = model::load_preset("paper");
+  if (mesh != nullptr) config.twin.mesh = *mesh;
   twin::GraspCase grasp;
   grasp.diameter_mm = 90.0;
   grasp.contact_node = static_cast<int>(state.range(0));
   grasp.friction_coefficient = friction_coefficient;
   long ticks = 0, iterations = 0;
   for (auto _ : state) {
-    const twin::GraspRun run = twin::simulate_grasp(config, grasp);
+    const twin::GraspRun run = twin::simulate_grasp(config, grasp, solver_threads);
     ticks = static_cast<long>(run.samples.size());
     iterations = run.newton_iterations;
     benchmark::DoNotOptimize(run.samples.data());
@@ -38,6 +40,25 @@ void BM_OneGrasp(benchmark::State& state) {
   time_one_grasp(state, -1.0);
 }
 BENCHMARK(BM_OneGrasp)->Arg(11)->Arg(13)->Arg(14)->Unit(benchmark::kMillisecond);
+
+// The same grasp with the fingers settled on two threads (wall time).
+void BM_OneGraspTwoThreads(benchmark::State& state) {
+  time_one_grasp(state, -1.0, 2);
+}
+BENCHMARK(BM_OneGraspTwoThreads)
+    ->Arg(11)
+    ->Arg(13)
+    ->Arg(14)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
+
+// The mesh before it was graded, 4 elements in every segment, for the ratio
+// side by side (docs/twin.md, "Mesh of the twin").
+void BM_OneGraspUniformMesh(benchmark::State& state) {
+  const model::MeshRefinement uniform = model::MeshRefinement::uniform(4);
+  time_one_grasp(state, -1.0, 1, &uniform);
+}
+BENCHMARK(BM_OneGraspUniformMesh)->Arg(14)->Unit(benchmark::kMillisecond);
 
 // The same grasp with Coulomb friction μ = 0.5 (TPU on a printed shell).
 void BM_OneGraspFriction(benchmark::State& state) {

@@ -56,6 +56,7 @@ struct SimulateOptions {
   std::string csv_path;
   bool estimate = false;           // also run the firmware's sensing on the grasp
   double table_diameter_mm = 0.0;  // > 0: its tables for this circle (default: the config's)
+  int threads = 2;                 // the fingers settled side by side (1 to 3)
   bool json = false;
 };
 int run_simulate(const SimulateOptions& options);

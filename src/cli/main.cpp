@@ -124,6 +124,10 @@ int main(int argc, char** argv) {
                    "compliant object (default: rigid)")
       ->check(kFinite);
   simulate_cmd->add_option("--out", sim.csv_path, "write every control tick as CSV");
+  simulate_cmd
+      ->add_option("--threads", sim.threads,
+                   "threads settling the three fingers side by side (the same grasp for any)")
+      ->check(CLI::Range(1, 3));
   simulate_cmd->add_flag("--estimate", sim.estimate,
                          "run the firmware's sensing on the grasp (tables built from the config) "
                          "and print its force, location and object stiffness per finger");

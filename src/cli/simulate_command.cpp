@@ -53,7 +53,7 @@ int run_simulate(const SimulateOptions& o) {
   const auto start = std::chrono::steady_clock::now();
   twin::GraspRun run;
   try {
-    run = twin::simulate_grasp(config, grasp);
+    run = twin::simulate_grasp(config, grasp, o.threads);
   } catch (const std::invalid_argument& e) {
     throw UsageError(e.what());
   }

@@ -4,8 +4,10 @@ ropegrip_component(ropegrip_twin_frame
   SOURCES corotational_frame.cpp newton_solver.cpp
   DEPS ropegrip_model_fem Eigen3::Eigen)
 
+find_package(Threads REQUIRED)
+
 # ropegrip_twin_gripper: contact, rope tension, drive train, sensors and the
 # whole three-finger grasp.
 ropegrip_component(ropegrip_twin_gripper
   SOURCES contact.cpp rope_tension.cpp sensors.cpp gripper_twin.cpp
-  DEPS ropegrip_twin_frame ropegrip_model_sensing_map)
+  DEPS ropegrip_twin_frame ropegrip_model_sensing_map Threads::Threads)

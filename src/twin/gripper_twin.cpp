@@ -1,10 +1,15 @@
 #include "ropegrip/twin/gripper_twin.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
+#include <exception>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 
 #include "ropegrip/model/angles.hpp"
 
@@ -88,7 +93,131 @@ struct GripperTwin::Finger {
   double give_previous_mm = 0.0;     // the give at the end of the last tick
 };
 
-GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& grasp)
+// Worker threads that settle some of the fingers of a tick while the caller
+// settles the others: finger i runs on thread i mod n, thread 0 the
+// caller's. Each finger touches only its own state and its own FingerSample,
+// so the result does not depend on the order. A tick in contact costs about
+// 100 µs, so a worker spins a little before it sleeps, and so does the
+// caller waiting for it: a sleep and a wake-up cost about as much as a
+// finger's Newton iteration.
+class GripperTwin::FingerWorkers {
+ public:
+  FingerWorkers(GripperTwin& twin, int threads) : twin_(twin), threads_(threads) {
+    for (int w = 1; w < threads; ++w) slots_.push_back(std::make_unique<Slot>());
+    for (int w = 1; w < threads; ++w)
+      slots_[static_cast<size_t>(w - 1)]->thread = std::thread([this, w] { serve(w); });
+  }
+
+  ~FingerWorkers() {
+    for (auto& s : slots_) {
+      {
+        std::lock_guard<std::mutex> lock(s->mutex);
+        s->quit = true;
+        s->requested.fetch_add(1, std::memory_order_release);
+      }
+      s->wake.notify_one();
+    }
+    for (auto& s : slots_) s->thread.join();
+  }
+
+  FingerWorkers(const FingerWorkers&) = delete;
+  FingerWorkers& operator=(const FingerWorkers&) = delete;
+
+  // Settles every finger at this tick; rethrows the failure of the lowest
+  // finger that failed, as one thread going through them in order would.
+  void run(double time_s, double travel) {
+    time_s_ = time_s;
+    travel_ = travel;
+    errors_ = {};
+    for (auto& s : slots_) {
+      {
+        std::lock_guard<std::mutex> lock(s->mutex);
+        s->requested.fetch_add(1, std::memory_order_release);
+      }
+      s->wake.notify_one();
+    }
+    settle(0);
+    for (auto& s : slots_) {
+      const std::uint64_t target = s->requested.load(std::memory_order_relaxed);
+      if (!spin_until([&] { return s->done.load(std::memory_order_acquire) == target; })) {
+        std::unique_lock<std::mutex> lock(s->mutex);
+        s->finished.wait(lock, [&] { return s->done.load(std::memory_order_acquire) == target; });
+      }
+    }
+    for (const std::exception_ptr& e : errors_) {
+      if (e) std::rethrow_exception(e);
+    }
+  }
+
+ private:
+  struct Slot {
+    std::thread thread;
+    std::mutex mutex;
+    std::condition_variable wake, finished;
+    std::atomic<std::uint64_t> requested{0}, done{0};
+    bool quit = false;  // under mutex
+  };
+
+  static void relax() {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#else
+    std::this_thread::yield();
+#endif
+  }
+
+  template <typename Ready>
+  static bool spin_until(Ready ready) {
+    for (int k = 0; k < 20000; ++k) {
+      if (ready()) return true;
+      relax();
+    }
+    return ready();
+  }
+
+  void settle(int thread) {
+    for (int i = thread; i < kFingerCount; i += threads_) {
+      try {
+        twin_.step_finger(i, time_s_, travel_);
+      } catch (...) {
+        errors_[static_cast<size_t>(i)] = std::current_exception();
+        return;
+      }
+    }
+  }
+
+  void serve(int w) {
+    Slot& s = *slots_[static_cast<size_t>(w - 1)];
+    std::uint64_t seen = 0;
+    for (;;) {
+      if (!spin_until([&] { return s.requested.load(std::memory_order_acquire) != seen; })) {
+        std::unique_lock<std::mutex> lock(s.mutex);
+        s.wake.wait(lock, [&] { return s.requested.load(std::memory_order_acquire) != seen; });
+      }
+      seen = s.requested.load(std::memory_order_acquire);
+      {
+        std::lock_guard<std::mutex> lock(s.mutex);
+        if (s.quit) return;
+      }
+      settle(w);
+      {
+        std::lock_guard<std::mutex> lock(s.mutex);
+        s.done.store(seen, std::memory_order_release);
+      }
+      s.finished.notify_one();
+    }
+  }
+
+  GripperTwin& twin_;
+  const int threads_;
+  std::vector<std::unique_ptr<Slot>> slots_;
+  double time_s_ = 0.0;  // this tick's, written before `requested` is raised
+  double travel_ = 0.0;
+  std::array<std::exception_ptr, kFingerCount> errors_;
+};
+
+GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& grasp,
+                         int solver_threads)
     : design_(model::build_finger_model(config)),
       grasp_(grasp),
       backlash_(config.drive.backlash_mm, 0.0) {
@@ -117,6 +246,11 @@ GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& gr
   if (!(grasp.pulley_radius_error > -0.5 && grasp.pulley_radius_error < 0.5)) {
     throw std::invalid_argument("pulley radius error " + fmt(grasp.pulley_radius_error) +
                                 ": expected a fraction in (-0.5, 0.5)");
+  }
+  if (solver_threads < 1 || solver_threads > kFingerCount) {
+    throw std::invalid_argument("solver threads " + std::to_string(solver_threads) +
+                                ": expected 1 to " + std::to_string(kFingerCount) +
+                                " (one a finger at most)");
   }
   if (!(grasp.object_stiffness_n_per_mm >= 0.0) ||
       !std::isfinite(grasp.object_stiffness_n_per_mm)) {
@@ -164,9 +298,10 @@ GripperTwin::GripperTwin(const model::GripperConfig& config, const GraspCase& gr
     if (!rest.converged) throw GraspFailure("twin: rope-tension rest state: " + rest.reason);
     f.rest_rope_mm = model::rope_length_mm(f.rope, f.mesh, f.data.q);
   }
+  if (solver_threads > 1) workers_ = std::make_unique<FingerWorkers>(*this, solver_threads);
 }
 
-GripperTwin::~GripperTwin() = default;
+GripperTwin::~GripperTwin() = default;  // the workers stop before the fingers go
 
 const FingerTruth& GripperTwin::truth(int finger) const {
   return fingers_.at(static_cast<size_t>(finger))->truth;
@@ -181,9 +316,23 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
   // stop below zero travel.
   const double travel =
       std::clamp(backlash_.update(sample_.sleeve_travel_mm), 0.0, c.linkage.max_travel_mm);
+  // Off the object no finger solves, and a finger is settled faster than it
+  // is handed to another thread: the workers take part only while solving.
+  if (workers_ && solved_last_tick_) {
+    workers_->run(time_s, travel);
+  } else {
+    for (int i = 0; i < kFingerCount; ++i) step_finger(i, time_s, travel);
+  }
+  solved_last_tick_ = false;
+  for (const FingerSample& f : sample_.fingers)
+    solved_last_tick_ = solved_last_tick_ || f.newton_iterations > 0;
+  return sample_;
+}
+
+void GripperTwin::step_finger(int i, double time_s, double travel) {
   const double radius = 0.5 * grasp_.diameter_mm;
   const Eigen::Vector2d centre_plane(0.0, placement_.centre_height_mm);
-  for (int i = 0; i < kFingerCount; ++i) {
+  {
     Finger& f = *fingers_[static_cast<size_t>(i)];
     FingerSample& out = sample_.fingers[static_cast<size_t>(i)];
     out.angle_rad = angle_for_travel_rad(f.linkage, travel);
@@ -269,7 +418,6 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
     out.adc_code = f.angle.read(out.rope_change_mm);
     out.reference_force_n = f.reference.read(out.true_force_n);
   }
-  return sample_;
 }
 
 Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centre, double radius,
@@ -341,8 +489,9 @@ long TrapezoidMove::advance(double dt, long target) {
   return position();
 }
 
-GraspRun simulate_grasp(const model::GripperConfig& config, const GraspCase& grasp) {
-  GripperTwin twin(config, grasp);
+GraspRun simulate_grasp(const model::GripperConfig& config, const GraspCase& grasp,
+                        int solver_threads) {
+  GripperTwin twin(config, grasp, solver_threads);
   GraspRun run;
   run.placement = twin.placement();
   run.contact_s_mm = twin.contact_s_mm();

@@ -151,6 +151,43 @@ TEST(GripperTwin, IsDeterministicForASeed) {
   EXPECT_NE(other.truths[0].modulus_mpa, a.truths[0].modulus_mpa);
 }
 
+// The fingers settled on two or three threads: the same grasp, bit for bit,
+// rigid with friction (the stick state) and compliant (the give's own loop).
+TEST(GripperTwin, SolverThreadsGiveTheSameGraspBitForBit) {
+  const model::GripperConfig c = paper();
+  GraspCase rigid;
+  rigid.diameter_mm = 90.0;
+  rigid.contact_node = 13;
+  rigid.friction_coefficient = 0.5;
+  GraspCase soft = rigid;
+  soft.friction_coefficient = 0.0;
+  soft.object_stiffness_n_per_mm = 5.0;
+  for (const GraspCase& g : {rigid, soft}) {
+    const GraspRun one = simulate_grasp(c, g, 1);
+    for (int threads : {2, 3}) {
+      const GraspRun many = simulate_grasp(c, g, threads);
+      ASSERT_EQ(one.samples.size(), many.samples.size()) << threads << " threads";
+      EXPECT_EQ(one.newton_iterations, many.newton_iterations);
+      EXPECT_EQ(one.force_reached_tick, many.force_reached_tick);
+      for (size_t k = 0; k < one.samples.size(); ++k) {
+        for (int i = 0; i < kFingerCount; ++i) {
+          const FingerSample& x = one.samples[k].fingers[static_cast<size_t>(i)];
+          const FingerSample& y = many.samples[k].fingers[static_cast<size_t>(i)];
+          ASSERT_EQ(x.adc_code, y.adc_code) << "tick " << k << " finger " << i + 1;
+          ASSERT_EQ(x.true_force_n, y.true_force_n) << "tick " << k << " finger " << i + 1;
+          ASSERT_EQ(x.true_position_s_mm, y.true_position_s_mm);
+          ASSERT_EQ(x.rope_change_mm, y.rope_change_mm);
+          ASSERT_EQ(x.reference_force_n, y.reference_force_n);
+          ASSERT_EQ(x.object_give_mm, y.object_give_mm);
+          ASSERT_EQ(x.newton_iterations, y.newton_iterations);
+        }
+      }
+    }
+  }
+  // The solves really were shared out: the run had ticks in contact.
+  EXPECT_GT(simulate_grasp(c, rigid, 2).newton_iterations, 100);
+}
+
 // A gripper seed fixes the fingers' hidden departures across cases; the
 // noise still follows the case's seed. Without one, nothing moved: the
 // departures are drawn from the case's seed as before.
@@ -258,6 +295,18 @@ TEST(GripperTwin, RefusesCasesItCannotRun) {
   g.contact_node = 14;
   g.diameter_mm = 200.0;
   EXPECT_THROW(GripperTwin(c, g), std::invalid_argument);
+  g.diameter_mm = 90.0;
+  for (int threads : {0, 4}) {
+    try {
+      GripperTwin twin(c, g, threads);
+      FAIL() << threads;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("solver threads " + std::to_string(threads) +
+                                           ": expected 1 to 3"),
+                std::string::npos)
+          << e.what();
+    }
+  }
 }
 
 // A grasp keeps every tick: one that would take more than kMaxGraspTicks

@@ -85,7 +85,10 @@ class GripperTwin {
  public:
   // Throws std::invalid_argument when the case cannot be run (node not on the
   // contact flank, object the gripper cannot open around or reach, …).
-  GripperTwin(const model::GripperConfig& config, const GraspCase& grasp);
+  // solver_threads: the fingers are independent within a tick, so up to three
+  // threads settle them side by side (the same result, bit for bit, as one);
+  // 1 runs everything on the caller's thread.
+  GripperTwin(const model::GripperConfig& config, const GraspCase& grasp, int solver_threads = 1);
   ~GripperTwin();
   GripperTwin(const GripperTwin&) = delete;
   GripperTwin& operator=(const GripperTwin&) = delete;
@@ -103,6 +106,9 @@ class GripperTwin {
 
  private:
   struct Finger;
+  class FingerWorkers;
+  // Settles finger i at this tick's sleeve travel (the body of step()).
+  void step_finger(int i, double time_s, double travel);
   // Compliant object: settles the give of the surface under finger f (its
   // circle at `centre` now) and returns where the circle ends.
   Eigen::Vector2d settle_give(Finger& f, const Eigen::Vector2d& centre, double radius,
@@ -115,6 +121,8 @@ class GripperTwin {
   model::Backlash backlash_;
   TwinSample sample_;
   NewtonOptions solver_options_;
+  std::unique_ptr<FingerWorkers> workers_;  // null with one solver thread
+  bool solved_last_tick_ = false;           // any finger ran Newton in the last step()
 };
 
 // A trapezoidal move (the firmware's closing profile): microstep position at
@@ -161,6 +169,7 @@ struct GraspRun {
 // A grasp keeps every control tick: at most this many (2.5 · 10⁶, 42 min at
 // 1 kHz, about 0.6 GB of samples); a longer one is refused before it runs.
 inline constexpr long kMaxGraspTicks = 2500000;
-GraspRun simulate_grasp(const model::GripperConfig& config, const GraspCase& grasp);
+GraspRun simulate_grasp(const model::GripperConfig& config, const GraspCase& grasp,
+                        int solver_threads = 1);
 
 }  // namespace ropegrip::twin
