@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <cstdio>
@@ -9,6 +10,7 @@
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
+#include <system_error>
 #include <thread>
 
 #include "ropegrip/model/angles.hpp"
@@ -96,35 +98,36 @@ struct GripperTwin::Finger {
 // Worker threads that settle some of the fingers of a tick while the caller
 // settles the others: finger i runs on thread i mod n, thread 0 the
 // caller's. Each finger touches only its own state and its own FingerSample,
-// so the result does not depend on the order. A tick in contact costs about
-// 100 µs, so a worker spins a little before it sleeps, and so does the
-// caller waiting for it: a sleep and a wake-up cost about as much as a
-// finger's Newton iteration.
+// so the result does not depend on the order. A finger's solve in contact
+// costs some 20 µs, about what a sleep and a wake-up cost, so a worker waits
+// for the next tick spinning for a while before it sleeps; the caller, who
+// has the larger share, hardly spins. The spins are bounded in time, not in
+// pauses (a pause is 10–140 cycles by CPU), and short: on a machine with
+// fewer free cores than threads a spinning thread takes the core the other
+// one needs.
 class GripperTwin::FingerWorkers {
  public:
   FingerWorkers(GripperTwin& twin, int threads) : twin_(twin), threads_(threads) {
     for (int w = 1; w < threads; ++w) slots_.push_back(std::make_unique<Slot>());
-    for (int w = 1; w < threads; ++w)
-      slots_[static_cast<size_t>(w - 1)]->thread = std::thread([this, w] { serve(w); });
+    int started = 0;
+    try {
+      for (int w = 1; w < threads; ++w, ++started)
+        slots_[static_cast<size_t>(w - 1)]->thread = std::thread([this, w] { serve(w); });
+    } catch (const std::system_error& e) {
+      stop(started);
+      throw std::runtime_error("twin: could not start solver thread " +
+                               std::to_string(started + 2) + " of " + std::to_string(threads) +
+                               " (" + e.what() + "); expected fewer solver threads");
+    }
   }
 
-  ~FingerWorkers() {
-    for (auto& s : slots_) {
-      {
-        std::lock_guard<std::mutex> lock(s->mutex);
-        s->quit = true;
-        s->requested.fetch_add(1, std::memory_order_release);
-      }
-      s->wake.notify_one();
-    }
-    for (auto& s : slots_) s->thread.join();
-  }
+  ~FingerWorkers() { stop(static_cast<int>(slots_.size())); }
 
   FingerWorkers(const FingerWorkers&) = delete;
   FingerWorkers& operator=(const FingerWorkers&) = delete;
 
   // Settles every finger at this tick; rethrows the failure of the lowest
-  // finger that failed, as one thread going through them in order would.
+  // finger that failed.
   void run(double time_s, double travel) {
     time_s_ = time_s;
     travel_ = travel;
@@ -139,9 +142,10 @@ class GripperTwin::FingerWorkers {
     settle(0);
     for (auto& s : slots_) {
       const std::uint64_t target = s->requested.load(std::memory_order_relaxed);
-      if (!spin_until([&] { return s->done.load(std::memory_order_acquire) == target; })) {
+      auto done = [&] { return s->done.load(std::memory_order_acquire) == target; };
+      if (!spin_until(done, kCallerSpin)) {
         std::unique_lock<std::mutex> lock(s->mutex);
-        s->finished.wait(lock, [&] { return s->done.load(std::memory_order_acquire) == target; });
+        s->finished.wait(lock, done);
       }
     }
     for (const std::exception_ptr& e : errors_) {
@@ -158,6 +162,9 @@ class GripperTwin::FingerWorkers {
     bool quit = false;  // under mutex
   };
 
+  static constexpr std::chrono::microseconds kWorkerSpin{50};
+  static constexpr std::chrono::microseconds kCallerSpin{5};
+
   static void relax() {
 #if defined(__x86_64__) || defined(__i386__)
     __builtin_ia32_pause();
@@ -167,12 +174,29 @@ class GripperTwin::FingerWorkers {
   }
 
   template <typename Ready>
-  static bool spin_until(Ready ready) {
-    for (int k = 0; k < 20000; ++k) {
-      if (ready()) return true;
-      relax();
+  static bool spin_until(Ready ready, std::chrono::microseconds budget) {
+    const auto end = std::chrono::steady_clock::now() + budget;
+    for (;;) {
+      for (int k = 0; k < 32; ++k) {
+        if (ready()) return true;
+        relax();
+      }
+      if (std::chrono::steady_clock::now() >= end) return ready();
     }
-    return ready();
+  }
+
+  // Stops and joins the first `count` workers.
+  void stop(int count) {
+    for (int w = 0; w < count; ++w) {
+      Slot& s = *slots_[static_cast<size_t>(w)];
+      {
+        std::lock_guard<std::mutex> lock(s.mutex);
+        s.quit = true;
+        s.requested.fetch_add(1, std::memory_order_release);
+      }
+      s.wake.notify_one();
+    }
+    for (int w = 0; w < count; ++w) slots_[static_cast<size_t>(w)]->thread.join();
   }
 
   void settle(int thread) {
@@ -190,9 +214,10 @@ class GripperTwin::FingerWorkers {
     Slot& s = *slots_[static_cast<size_t>(w - 1)];
     std::uint64_t seen = 0;
     for (;;) {
-      if (!spin_until([&] { return s.requested.load(std::memory_order_acquire) != seen; })) {
+      auto asked = [&] { return s.requested.load(std::memory_order_acquire) != seen; };
+      if (!spin_until(asked, kWorkerSpin)) {
         std::unique_lock<std::mutex> lock(s.mutex);
-        s.wake.wait(lock, [&] { return s.requested.load(std::memory_order_acquire) != seen; });
+        s.wake.wait(lock, asked);
       }
       seen = s.requested.load(std::memory_order_acquire);
       {
@@ -308,6 +333,11 @@ const FingerTruth& GripperTwin::truth(int finger) const {
 }
 
 const TwinSample& GripperTwin::step(double time_s, long microsteps) {
+  if (failed_) {
+    throw std::logic_error(
+        "twin: step() after a tick that threw: the fingers are part-settled; start a new "
+        "GripperTwin");
+  }
   const model::GripperConfig& c = design_.config;
   sample_.time_s = time_s;
   sample_.microsteps = microsteps;
@@ -316,6 +346,9 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
   // stop below zero travel.
   const double travel =
       std::clamp(backlash_.update(sample_.sleeve_travel_mm), 0.0, c.linkage.max_travel_mm);
+  // A failed tick leaves its fingers part-settled (which ones, depends on the
+  // threads): nothing may go on from there.
+  failed_ = true;
   // Off the object no finger solves, and a finger is settled faster than it
   // is handed to another thread: the workers take part only while solving.
   if (workers_ && solved_last_tick_) {
@@ -323,6 +356,7 @@ const TwinSample& GripperTwin::step(double time_s, long microsteps) {
   } else {
     for (int i = 0; i < kFingerCount; ++i) step_finger(i, time_s, travel);
   }
+  failed_ = false;
   solved_last_tick_ = false;
   for (const FingerSample& f : sample_.fingers)
     solved_last_tick_ = solved_last_tick_ || f.newton_iterations > 0;

@@ -188,6 +188,45 @@ TEST(GripperTwin, SolverThreadsGiveTheSameGraspBitForBit) {
   EXPECT_GT(simulate_grasp(c, rigid, 2).newton_iterations, 100);
 }
 
+// A tick that throws leaves the fingers part-settled, and which ones depends
+// on the threads: the twin refuses to go on from there, on any thread count,
+// and the failure itself is the same.
+TEST(GripperTwin, AfterAFailedTickTheTwinRefusesToStep) {
+  const model::GripperConfig c = paper();
+  GraspCase g;  // a compliant object with friction: its give does not settle
+  g.diameter_mm = 90.0;
+  g.contact_node = 11;
+  g.friction_coefficient = 0.5;
+  g.object_stiffness_n_per_mm = 5.0;
+  std::string first_failure;
+  for (int threads : {1, 2}) {
+    GripperTwin twin(c, g, threads);
+    TrapezoidMove move(model::microsteps_per_mm(c.drive), c.grasp.closing_speed_mm_per_s,
+                       c.grasp.acceleration_mm_per_s2);
+    const long target =
+        static_cast<long>(c.linkage.max_travel_mm * model::microsteps_per_mm(c.drive));
+    const double dt = 1.0 / c.grasp.control_rate_hz;
+    std::string failure;
+    double t = 0.0;
+    for (int tick = 0; tick < 20000 && failure.empty(); ++tick, t += dt) {
+      try {
+        twin.step(t, move.advance(dt, target));
+      } catch (const GraspFailure& e) {
+        failure = e.what();
+      }
+    }
+    ASSERT_FALSE(failure.empty()) << threads << " threads: the case no longer fails";
+    if (first_failure.empty()) first_failure = failure;
+    EXPECT_EQ(failure, first_failure) << threads << " threads";
+    try {
+      twin.step(t, move.advance(dt, target));
+      ADD_FAILURE() << threads << " threads: a step after the failure ran";
+    } catch (const std::logic_error& e) {
+      EXPECT_NE(std::string(e.what()).find("step() after a tick that threw"), std::string::npos);
+    }
+  }
+}
+
 // A gripper seed fixes the fingers' hidden departures across cases; the
 // noise still follows the case's seed. Without one, nothing moved: the
 // departures are drawn from the case's seed as before.

@@ -36,7 +36,7 @@ struct MeshParams {
 // Frame elements per segment of each kind. The twin's mesh is graded: fine on
 // the contact flank, where the object touches and the contact rolls, coarse
 // on the back flank and the crossbeams, which carry only end loads and whose
-// refinement moves the rope signal by less than 0.15 % (docs/twin.md, "Mesh
+// refinement moves the rope signal by at most 0.35 % (docs/twin.md, "Mesh
 // of the twin").
 struct MeshRefinement {
   int contact_flank = 1;  // elements per contact-flank segment

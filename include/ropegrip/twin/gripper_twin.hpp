@@ -95,7 +95,8 @@ class GripperTwin {
 
   // Moves the stepper to `microsteps` (absolute, 0 = open) at time t and
   // settles every finger there (quasi-static). Throws std::runtime_error if an
-  // equilibrium cannot be found (never returns an unconverged state).
+  // equilibrium cannot be found (never returns an unconverged state); after
+  // that the twin is done, and a further step() throws std::logic_error.
   const TwinSample& step(double time_s, long microsteps);
   const TwinSample& last() const { return sample_; }
 
@@ -123,6 +124,7 @@ class GripperTwin {
   NewtonOptions solver_options_;
   std::unique_ptr<FingerWorkers> workers_;  // null with one solver thread
   bool solved_last_tick_ = false;           // any finger ran Newton in the last step()
+  bool failed_ = false;                     // a step() threw: the twin is done
 };
 
 // A trapezoidal move (the firmware's closing profile): microstep position at
