@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include "ropegrip/model/linear_frame.hpp"
+#include "ropegrip/twin/small_angles.hpp"
 
 namespace ropegrip::twin {
 namespace {
@@ -19,8 +20,8 @@ using model::dof_index;
 constexpr int kSamplesPerElement = 8;
 
 Eigen::Vector2d rotated(const Eigen::Vector2d& v, double angle) {
-  const double c = std::cos(angle);
-  const double s = std::sin(angle);
+  double c = 1.0, s = 0.0;
+  small_angle_cos_sin(angle, &c, &s);
   return {c * v.x() - s * v.y(), s * v.x() + c * v.y()};
 }
 
@@ -124,7 +125,7 @@ double sample_normal(const Carried& p, double xi, const Eigen::Vector2d& c, doub
 // normal motion since it was anchored over the object's radius, ~10⁻⁷.
 struct FrictionForce {
   double gap_mm = 0.0;
-  double force_n = 0.0;  // F = ψ'(g)
+  double force_n = 0.0;                                   // F = ψ'(g)
   Eigen::Vector2d on_finger_n = Eigen::Vector2d::Zero();  // −F ∇g
 };
 
@@ -149,8 +150,8 @@ FrictionForce sample_friction(const Carried& p, double xi, const Eigen::Vector2d
   const Vector6 a = p.jacobian.transpose() * grad_g;
   *gradient += out.force_n * a;
   if (hessian == nullptr) return out;
-  const Eigen::Matrix2d hess_g =
-      -(along / r) * (u * tau.transpose() + tau * u.transpose()) - (g / (r * r)) * tau * tau.transpose();
+  const Eigen::Matrix2d hess_g = -(along / r) * (u * tau.transpose() + tau * u.transpose()) -
+                                 (g / (r * r)) * tau * tau.transpose();
   hessian->noalias() += (cap * (1.0 - t * t) / slip_mm) * a * a.transpose();
   hessian->noalias() += out.force_n * (p.jacobian.transpose() * hess_g * p.jacobian);
   (*hessian)(2, 2) += out.force_n * grad_g.dot(-(1.0 - xi) * p.turned_a);
@@ -188,6 +189,8 @@ CircleContact::CircleContact(const model::FingerGeometry& g, const model::Finger
   anchors_.resize(samples_.size());
   touched_.assign(samples_.size(), 0);
   element_anchors_.assign(mesh.contact_flank_elements.size(), 0);
+  segment_couplings_.assign(surface_nodes_.empty() ? 0 : surface_nodes_.size() - 1,
+                            std::array<int, 4>{-1, -1, -1, -1});
 }
 
 void CircleContact::set_friction(double coefficient, double slip_mm) {
@@ -244,9 +247,10 @@ void CircleContact::for_each_sample_near(const Eigen::VectorXd& q, const Eigen::
     const bool anchored = element_anchors_[element] > 0;
     // Every surface point is within |o| of the centre line between the
     // nodes: a cheap test first, without turning the offsets.
-    if (!anchored && !(segment_distance(node_ref_mm_[segment] + Eigen::Vector2d(dofs[0], dofs[1]),
-                                        node_ref_mm_[segment + 1] + Eigen::Vector2d(dofs[3], dofs[4]),
-                                        c) < reach)) {
+    if (!anchored &&
+        !(segment_distance(node_ref_mm_[segment] + Eigen::Vector2d(dofs[0], dofs[1]),
+                           node_ref_mm_[segment + 1] + Eigen::Vector2d(dofs[3], dofs[4]),
+                           c) < reach)) {
       continue;
     }
     const ElementEnds element_ends =
@@ -257,8 +261,15 @@ void CircleContact::for_each_sample_near(const Eigen::VectorXd& q, const Eigen::
   }
 }
 
-void CircleContact::add(const NonlinearFrameModel&, const Eigen::VectorXd& q, double load_factor,
-                        Eigen::VectorXd& residual, TangentAccumulator& k) {
+void CircleContact::add(const NonlinearFrameModel& model, const Eigen::VectorXd& q,
+                        double load_factor, Eigen::VectorXd& residual, TangentAccumulator& k) {
+  if (k.active() && couplings_of_ != &model) {
+    for (size_t e = 0; e < segment_couplings_.size(); ++e) {
+      segment_couplings_[e] =
+          TangentAccumulator::pair_couplings(model, surface_nodes_[e], surface_nodes_[e + 1]);
+    }
+    couplings_of_ = &model;
+  }
   const Eigen::Vector2d c = from_ + load_factor * (to_ - from_);
   for_each_sample_near(q, c, [&](size_t i, const Carried& p) {
     const Sample& smp = samples_[i];
@@ -279,7 +290,8 @@ void CircleContact::add(const NonlinearFrameModel&, const Eigen::VectorXd& q, do
     const int nb = surface_nodes_[smp.segment + 1];
     residual.segment<3>(dof_index(na, 0)) += g.head<3>();
     residual.segment<3>(dof_index(nb, 0)) += g.tail<3>();
-    if (hessian != nullptr) k.add_pair(na, nb, h);
+    if (hessian != nullptr)
+      k.add_coupled_pair(segment_couplings_[static_cast<size_t>(smp.segment)], h);
   });
 }
 

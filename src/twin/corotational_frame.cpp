@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "ropegrip/twin/small_angles.hpp"
+
 namespace ropegrip::twin {
 namespace {
 
@@ -52,7 +54,7 @@ ElementKinematics element_kinematics(const CorotationalReference& ref, const mod
   // relative to the chord, wrapped to [−π, π] so that rotations of any size
   // (chord or node past ±π, several turns) give the same local state.
   const double c0 = ref.cos0, s0 = ref.sin0;
-  const double beta0_minus_beta = std::atan2(s0 * k.c - c0 * k.s, c0 * k.c + s0 * k.s);
+  const double beta0_minus_beta = unit_vector_angle(c0 * k.c + s0 * k.s, s0 * k.c - c0 * k.s);
   k.theta_a = wrap_angle(q(2) + beta0_minus_beta);
   k.theta_b = wrap_angle(q(5) + beta0_minus_beta);
   k.ea_l0 = ref.axial_stiffness_n_per_mm;
@@ -460,7 +462,8 @@ void SparseLdlt::solve_in_place(Eigen::Ref<Eigen::VectorXd> b) const {
     using Vec = Eigen::Map<Eigen::Vector3d>;
     for (int j = 0; j < nb; ++j) {  // L y = b
       const Eigen::Vector3d bj = Vec(x + 3 * j);
-      for (int p = lp[j]; p < lp[j + 1]; ++p) Vec(x + 3 * li[p]).noalias() -= ConstBlock(lx + 9 * p) * bj;
+      for (int p = lp[j]; p < lp[j + 1]; ++p)
+        Vec(x + 3 * li[p]).noalias() -= ConstBlock(lx + 9 * p) * bj;
     }
     for (int j = 0; j < nb; ++j) {
       const Eigen::Vector3d bj = Vec(x + 3 * j);
@@ -691,8 +694,8 @@ NonlinearFrameModel build_nonlinear_frame_model(
     const std::array<int, 4>& blocks = m.element_blocks[i];
     for (int bi = 0; bi < 2; ++bi) {
       for (int bj = 0; bj < 2; ++bj) {
-        const int* index = &m.block_value_index[static_cast<size_t>(
-            9 * blocks[static_cast<size_t>(2 * bi + bj)])];
+        const int* index =
+            &m.block_value_index[static_cast<size_t>(9 * blocks[static_cast<size_t>(2 * bi + bj)])];
         for (int r = 0; r < 3; ++r) {
           for (int c = 0; c < 3; ++c) {
             const int v = index[3 * r + c];
@@ -794,16 +797,27 @@ TangentAccumulator::TangentAccumulator(const NonlinearFrameModel& model,
   }
 }
 
+namespace {
+
+[[noreturn]] void not_coupled(int node_i, int node_j) {
+  throw std::logic_error("TangentAccumulator: nodes " + std::to_string(node_i) + " and " +
+                         std::to_string(node_j) +
+                         " are not coupled in the tangent pattern (declare the pair in "
+                         "build_nonlinear_frame_model's extra_node_couplings)");
+}
+
+}  // namespace
+
 void TangentAccumulator::add_block(int node_i, int node_j, const Eigen::Matrix3d& block) {
   if (values_ == nullptr) return;  // a residual-only evaluation
   const int c = model_->coupling(node_i, node_j);
-  if (c < 0) {
-    throw std::logic_error("TangentAccumulator: nodes " + std::to_string(node_i) + " and " +
-                           std::to_string(node_j) +
-                           " are not coupled in the tangent pattern (declare the pair in "
-                           "build_nonlinear_frame_model's extra_node_couplings)");
-  }
-  const int* index = &model_->block_value_index[static_cast<size_t>(9 * c)];
+  if (c < 0) not_coupled(node_i, node_j);
+  add_coupled_block(c, block);
+}
+
+void TangentAccumulator::add_coupled_block(int coupling, const Eigen::Matrix3d& block) {
+  if (values_ == nullptr) return;
+  const int* index = &model_->block_value_index[static_cast<size_t>(9 * coupling)];
   for (int r = 0; r < 3; ++r) {
     for (int col = 0; col < 3; ++col) {
       const int v = index[3 * r + col];
@@ -818,6 +832,24 @@ void TangentAccumulator::add_pair(int node_i, int node_j, const model::Matrix6d&
   add_block(node_i, node_j, k.block<3, 3>(0, 3));
   add_block(node_j, node_i, k.block<3, 3>(3, 0));
   add_block(node_j, node_j, k.block<3, 3>(3, 3));
+}
+
+void TangentAccumulator::add_coupled_pair(const std::array<int, 4>& c, const model::Matrix6d& k) {
+  if (values_ == nullptr) return;
+  add_coupled_block(c[0], k.block<3, 3>(0, 0));
+  add_coupled_block(c[1], k.block<3, 3>(0, 3));
+  add_coupled_block(c[2], k.block<3, 3>(3, 0));
+  add_coupled_block(c[3], k.block<3, 3>(3, 3));
+}
+
+std::array<int, 4> TangentAccumulator::pair_couplings(const NonlinearFrameModel& model, int node_i,
+                                                      int node_j) {
+  const std::array<int, 4> c{model.coupling(node_i, node_i), model.coupling(node_i, node_j),
+                             model.coupling(node_j, node_i), model.coupling(node_j, node_j)};
+  for (size_t k = 0; k < 4; ++k) {
+    if (c[k] < 0) not_coupled(k < 2 ? node_i : node_j, k % 2 == 0 ? node_i : node_j);
+  }
+  return c;
 }
 
 }  // namespace ropegrip::twin

@@ -24,8 +24,8 @@ Evaluation evaluate(const NonlinearFrameModel& model, NonlinearFrameData& data,
   assemble_internal(model, data, with_tangent);
   data.term_residual.setZero();
   if (!terms.empty()) {
-    TangentAccumulator k = with_tangent ? TangentAccumulator(model, data.tangent)
-                                        : TangentAccumulator(model);
+    TangentAccumulator k =
+        with_tangent ? TangentAccumulator(model, data.tangent) : TangentAccumulator(model);
     for (ForceTerm* term : terms) term->add(model, data.q, lambda, data.term_residual, k);
   }
   data.residual = data.internal_force - lambda * load + data.term_residual;

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "ropegrip/model/linear_frame.hpp"
+#include "ropegrip/twin/small_angles.hpp"
 
 namespace ropegrip::twin {
 namespace {
@@ -11,15 +12,17 @@ using model::dof_index;
 using Jacobian = Eigen::Matrix<double, 2, 3>;  // ∂p/∂(ux, uy, θ) of a waypoint
 
 Eigen::Vector2d rotated(const Eigen::Vector2d& v, double angle) {
-  const double c = std::cos(angle);
-  const double s = std::sin(angle);
+  double c = 1.0, s = 0.0;
+  small_angle_cos_sin(angle, &c, &s);
   return {c * v.x() - s * v.y(), s * v.x() + c * v.y()};
 }
 
 }  // namespace
 
 RopeTension::RopeTension(const model::RopeModel& rope, const model::FingerMesh& mesh)
-    : rope_(&rope), mesh_(&mesh) {}
+    : rope_(&rope),
+      mesh_(&mesh),
+      segment_couplings_(rope.waypoints.empty() ? 0 : rope.waypoints.size() - 1) {}
 
 std::vector<std::pair<int, int>> RopeTension::couplings(const model::RopeModel& rope) {
   std::vector<std::pair<int, int>> pairs;
@@ -31,7 +34,7 @@ std::vector<std::pair<int, int>> RopeTension::couplings(const model::RopeModel& 
   return pairs;
 }
 
-void RopeTension::add(const NonlinearFrameModel&, const Eigen::VectorXd& q, double,
+void RopeTension::add(const NonlinearFrameModel& model, const Eigen::VectorXd& q, double,
                       Eigen::VectorXd& residual, TangentAccumulator& k) {
   const double tension = rope_->spring_tension_n;
   if (tension == 0.0) return;
@@ -61,6 +64,18 @@ void RopeTension::add(const NonlinearFrameModel&, const Eigen::VectorXd& q, doub
     return out;
   };
   const bool tangent = k.active();
+  if (tangent && couplings_of_ != &model) {
+    for (size_t s = 0; s + 1 < count; ++s) {
+      const int na = w[s].mesh_node;
+      const int nb = w[s + 1].mesh_node;
+      // A waypoint on the base couples nothing: the other's node stands in
+      // for it (only that node's own block is added).
+      segment_couplings_[s] = na < 0 && nb < 0 ? std::array<int, 4>{-1, -1, -1, -1}
+                                               : TangentAccumulator::pair_couplings(
+                                                     model, na >= 0 ? na : nb, nb >= 0 ? nb : na);
+    }
+    couplings_of_ = &model;
+  }
   Point a = point(0);
   for (size_t s = 0; s + 1 < count; ++s) {
     const Point b = point(s + 1);
@@ -76,20 +91,21 @@ void RopeTension::add(const NonlinearFrameModel&, const Eigen::VectorXd& q, doub
     if (nb >= 0) residual.segment<3>(dof_index(nb, 0)) += b.j.transpose() * (tension * t);
     if (tangent) {
       const Eigen::Matrix2d h = tension * (Eigen::Matrix2d::Identity() - t * t.transpose()) / len;
+      const std::array<int, 4>& c = segment_couplings_[s];  // (a,a), (a,b), (b,a), (b,b)
       if (na >= 0) {
         Eigen::Matrix3d kaa = a.j.transpose() * h * a.j;
         kaa(2, 2) += (-tension * t).dot(-a.turned);
-        k.add_block(na, na, kaa);
+        k.add_coupled_block(c[0], kaa);
       }
       if (nb >= 0) {
         Eigen::Matrix3d kbb = b.j.transpose() * h * b.j;
         kbb(2, 2) += (tension * t).dot(-b.turned);
-        k.add_block(nb, nb, kbb);
+        k.add_coupled_block(c[3], kbb);
       }
       if (na >= 0 && nb >= 0) {
         const Eigen::Matrix3d kab = -(a.j.transpose() * h * b.j);
-        k.add_block(na, nb, kab);
-        k.add_block(nb, na, kab.transpose());
+        k.add_coupled_block(c[1], kab);
+        k.add_coupled_block(c[2], kab.transpose());
       }
     }
     a = b;

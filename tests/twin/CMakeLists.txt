@@ -2,6 +2,7 @@ set(twin_deps ropegrip_twin_frame ropegrip_model_sensing_map)
 set(support ${PROJECT_SOURCE_DIR}/tests/support)
 
 ropegrip_test(corotational_frame_test SOURCES corotational_frame_test.cpp DEPS ${twin_deps})
+ropegrip_test(small_angles_test SOURCES small_angles_test.cpp DEPS ${twin_deps})
 target_include_directories(corotational_frame_test PRIVATE ${support})
 
 # The allocation counter interposes malloc, which the sanitizers own.

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <vector>
 
 #include "ropegrip/model/finger_geometry.hpp"
@@ -23,13 +24,13 @@ namespace ropegrip::twin {
 struct ContactResult {
   bool in_contact = false;
   Eigen::Vector2d force_on_finger_n = Eigen::Vector2d::Zero();  // Σ over segments
-  double force_n = 0.0;           // |Σ F|: what the object's sensor reads
-  double normal_force_n = 0.0;    // Σ of the normal parts
-  double friction_force_n = 0.0;  // Σ |friction parts|
-  int slipping = 0;               // samples at the friction limit
+  double force_n = 0.0;                // |Σ F|: what the object's sensor reads
+  double normal_force_n = 0.0;         // Σ of the normal parts
+  double friction_force_n = 0.0;       // Σ |friction parts|
+  int slipping = 0;                    // samples at the friction limit
   double max_tangential_gap_mm = 0.0;  // largest |g| of an anchored sample
-  double position_s_mm = 0.0;     // force-weighted arc length from the tip
-  double span_begin_s_mm = 0.0;   // first and last penetrated point
+  double position_s_mm = 0.0;          // force-weighted arc length from the tip
+  double span_begin_s_mm = 0.0;        // first and last penetrated point
   double span_end_s_mm = 0.0;
   double max_penetration_mm = 0.0;
   int active_segments = 0;  // samples inside the object
@@ -37,9 +38,9 @@ struct ContactResult {
 
 // What commit() did to the stick anchors.
 struct FrictionCommit {
-  int anchored = 0;     // samples in contact that already had an anchor
-  int new_anchors = 0;  // samples that came into contact and now stick there
-  int slipped = 0;      // anchored samples whose gap exceeded the stick limit
+  int anchored = 0;                     // samples in contact that already had an anchor
+  int new_anchors = 0;                  // samples that came into contact and now stick there
+  int slipped = 0;                      // anchored samples whose gap exceeded the stick limit
   double max_slip_mm = 0.0;             // the largest slip beyond the limit
   double slipped_normal_force_n = 0.0;  // Σ normal force of the slipped samples
   // The stick state differs from before (an anchor made, moved or
@@ -115,14 +116,18 @@ class CircleContact : public ForceTerm {
   };
   Eigen::Vector2d object_to_finger(const Eigen::Vector2d& p, double load_factor) const;
 
-  std::vector<Anchor> anchors_;  // one per sample
-  std::vector<char> touched_;    // commit()'s scratch, one per sample
+  std::vector<Anchor> anchors_;       // one per sample
+  std::vector<char> touched_;         // commit()'s scratch, one per sample
   std::vector<int> element_anchors_;  // active anchors per contact-flank element
   double friction_ = 0.0;
   double slip_mm_ = kDefaultFrictionSlipMm;
   double angle_from_ = 0.0;
   double angle_to_ = 0.0;
-  std::vector<int> surface_nodes_;            // mesh nodes, tip → foot
+  std::vector<int> surface_nodes_;  // mesh nodes, tip → foot
+  // Per contact-flank element, the couplings of its two nodes in the tangent
+  // of couplings_of_ (looked up at the first tangent, sized at construction).
+  std::vector<std::array<int, 4>> segment_couplings_;
+  const NonlinearFrameModel* couplings_of_ = nullptr;
   std::vector<Eigen::Vector2d> node_ref_mm_;  // their undeformed positions
 
   std::vector<double> surface_s_mm_;  // their arc length from the tip

@@ -233,6 +233,14 @@ class TangentAccumulator {
   void add_block(int node_i, int node_j, const Eigen::Matrix3d& block);
   // The 6×6 matrix on (q_i, q_j) stacked: its four blocks onto (i,i), (i,j), (j,i), (j,j).
   void add_pair(int node_i, int node_j, const model::Matrix6d& k);
+  // The same with the couplings looked up once (pair_couplings), for terms
+  // that add to the same node pairs at every evaluation.
+  void add_coupled_block(int coupling, const Eigen::Matrix3d& block);
+  void add_coupled_pair(const std::array<int, 4>& couplings, const model::Matrix6d& k);
+  // NonlinearFrameModel::coupling of (i,i), (i,j), (j,i), (j,j); throws
+  // std::logic_error naming the nodes if one is not in the tangent pattern.
+  static std::array<int, 4> pair_couplings(const NonlinearFrameModel& model, int node_i,
+                                           int node_j);
 
  private:
   const NonlinearFrameModel* model_;

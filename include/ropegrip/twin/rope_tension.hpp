@@ -3,6 +3,7 @@
 // (docs/twin.md, "Rope"). L is the exact length through the waypoints.
 #pragma once
 
+#include <array>
 #include <utility>
 #include <vector>
 
@@ -26,6 +27,11 @@ class RopeTension : public ForceTerm {
  private:
   const model::RopeModel* rope_;
   const model::FingerMesh* mesh_;
+  // Per rope segment, the couplings of its two waypoints' nodes in the
+  // tangent of couplings_of_ (looked up at the first tangent; sized here so
+  // that add() never allocates).
+  std::vector<std::array<int, 4>> segment_couplings_;
+  const NonlinearFrameModel* couplings_of_ = nullptr;
 };
 
 }  // namespace ropegrip::twin
