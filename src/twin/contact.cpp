@@ -19,12 +19,6 @@ using model::dof_index;
 // sets the resolution of the contact position (0.9 mm for the default mesh).
 constexpr int kSamplesPerElement = 8;
 
-Eigen::Vector2d rotated(const Eigen::Vector2d& v, double angle) {
-  double c = 1.0, s = 0.0;
-  small_angle_cos_sin(angle, &c, &s);
-  return {c * v.x() - s * v.y(), s * v.x() + c * v.y()};
-}
-
 Eigen::Vector2d perp(const Eigen::Vector2d& v) {
   return {-v.y(), v.x()};
 }

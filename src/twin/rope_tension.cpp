@@ -11,12 +11,6 @@ namespace {
 using model::dof_index;
 using Jacobian = Eigen::Matrix<double, 2, 3>;  // ∂p/∂(ux, uy, θ) of a waypoint
 
-Eigen::Vector2d rotated(const Eigen::Vector2d& v, double angle) {
-  double c = 1.0, s = 0.0;
-  small_angle_cos_sin(angle, &c, &s);
-  return {c * v.x() - s * v.y(), s * v.x() + c * v.y()};
-}
-
 }  // namespace
 
 RopeTension::RopeTension(const model::RopeModel& rope, const model::FingerMesh& mesh)

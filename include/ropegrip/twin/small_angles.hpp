@@ -5,6 +5,7 @@
 // a grasp set (docs/twin.md, "Cost"). Larger angles go to libm.
 #pragma once
 
+#include <Eigen/Core>
 #include <cmath>
 
 namespace ropegrip::twin {
@@ -60,6 +61,13 @@ inline double unit_vector_angle(double x, double y) {
   p = p * u + 1.0 / 5.0;
   p = p * u - 1.0 / 3.0;
   return 2.0 * (t + t * u * p);
+}
+
+// v turned by `angle` (a node's rotation, an offset carried with it).
+inline Eigen::Vector2d rotated(const Eigen::Vector2d& v, double angle) {
+  double c = 1.0, s = 0.0;
+  small_angle_cos_sin(angle, &c, &s);
+  return {c * v.x() - s * v.y(), s * v.x() + c * v.y()};
 }
 
 }  // namespace ropegrip::twin
