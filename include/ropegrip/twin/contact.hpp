@@ -125,7 +125,9 @@ class CircleContact : public ForceTerm {
   double angle_to_ = 0.0;
   std::vector<int> surface_nodes_;  // mesh nodes, tip → foot
   // Per contact-flank element, the couplings of its two nodes in the tangent
-  // of couplings_of_ (looked up at the first tangent, sized at construction).
+  // of couplings_of_ (looked up at the first tangent, sized at construction;
+  // again for a model at another address: one model at a time, kept alive
+  // beside the term).
   std::vector<std::array<int, 4>> segment_couplings_;
   const NonlinearFrameModel* couplings_of_ = nullptr;
   std::vector<Eigen::Vector2d> node_ref_mm_;  // their undeformed positions

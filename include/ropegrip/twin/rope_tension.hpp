@@ -29,7 +29,9 @@ class RopeTension : public ForceTerm {
   const model::FingerMesh* mesh_;
   // Per rope segment, the couplings of its two waypoints' nodes in the
   // tangent of couplings_of_ (looked up at the first tangent; sized here so
-  // that add() never allocates).
+  // that add() never allocates). They are looked up again for a model at
+  // another address: a term serves one model at a time, kept alive beside
+  // it (as in a twin's finger).
   std::vector<std::array<int, 4>> segment_couplings_;
   const NonlinearFrameModel* couplings_of_ = nullptr;
 };
