@@ -17,9 +17,13 @@ std::string fmt(double v, int precision = 3) {
   return out.str();
 }
 
-// Radial offset of the lever end from the sleeve joint.
+// Radial offset of the lever end from the sleeve joint, from cos ψ.
+double radial_gap_for_cos_mm(const FingerLinkage& l, double cos_psi) {
+  return l.pivot_radius_mm - l.lever_length_mm * cos_psi - l.sleeve_joint_radius_mm;
+}
+
 double radial_gap_mm(const FingerLinkage& l, double psi) {
-  return l.pivot_radius_mm - l.lever_length_mm * std::cos(psi) - l.sleeve_joint_radius_mm;
+  return radial_gap_for_cos_mm(l, std::cos(psi));
 }
 
 }  // namespace
@@ -92,15 +96,24 @@ double angle_for_travel_rad(const FingerLinkage& l, double travel, double* dangl
         " mm is outside 0 … linkage.max_travel_mm = " + fmt(l.max_travel_mm) + " mm");
   }
   // Bracketed Newton: travel(ψ) increases monotonically on [ψ_open, ψ_open + 90°).
+  // The twin calls this for every finger every tick: one sine and cosine an
+  // iteration, the slope analytic, dτ/dψ = −dh/dψ = L_v cos ψ − g L_v sin ψ / √(L² − g²)
+  // with the radial gap g = ρ_p − L_v cos ψ − ρ_s (dg/dψ = L_v sin ψ).
+  const double open_height = sleeve_height_mm(l, l.open_angle_rad);
   double lo = l.open_angle_rad;
   double hi = l.open_angle_rad + 0.5 * kPi - 1e-6;
   double psi = l.open_angle_rad + travel / l.lever_length_mm;
   psi = std::min(std::max(psi, lo), hi);
   double slope = 0.0;
   for (int k = 0; k < 60; ++k) {
-    const double f = travel_for_angle_mm(l, psi) - travel;
-    const double h = 1e-7;
-    slope = (travel_for_angle_mm(l, psi + h) - travel_for_angle_mm(l, psi - h)) / (2 * h);
+    const double sin_psi = std::sin(psi);
+    const double cos_psi = std::cos(psi);
+    const double gap = radial_gap_for_cos_mm(l, cos_psi);
+    const double vertical2 = l.link_length_mm * l.link_length_mm - gap * gap;
+    if (vertical2 <= 0.0) (void)sleeve_height_mm(l, psi);  // throws, naming the angle
+    const double vertical = std::sqrt(vertical2);
+    const double f = open_height + l.lever_length_mm * sin_psi + vertical - travel;
+    slope = l.lever_length_mm * cos_psi - gap * l.lever_length_mm * sin_psi / vertical;
     if (f > 0)
       hi = psi;
     else

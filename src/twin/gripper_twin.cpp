@@ -77,6 +77,10 @@ struct GripperTwin::Finger {
   Eigen::VectorXd q_last;
   Eigen::VectorXd q_scratch;
   double last_step_rad = 0.0;
+  // The linkage's last answer: the finger angle at last_travel_mm.
+  bool has_travel = false;
+  double last_travel_mm = 0.0;
+  double last_angle_rad = 0.0;
   bool last_in_contact = false;
   bool stick_changed = false;  // the last commit() changed the friction state
   Eigen::Vector2d previous_centre = Eigen::Vector2d::Zero();
@@ -369,7 +373,13 @@ void GripperTwin::step_finger(int i, double time_s, double travel) {
   {
     Finger& f = *fingers_[static_cast<size_t>(i)];
     FingerSample& out = sample_.fingers[static_cast<size_t>(i)];
-    out.angle_rad = angle_for_travel_rad(f.linkage, travel);
+    // Holding, the sleeve stands still: the linkage's root-find is skipped.
+    if (!f.has_travel || travel != f.last_travel_mm) {
+      f.last_angle_rad = angle_for_travel_rad(f.linkage, travel);
+      f.last_travel_mm = travel;
+      f.has_travel = true;
+    }
+    out.angle_rad = f.last_angle_rad;
     // A compliant object's surface sits back by the give it had (docs/twin.md
     // "Compliant object"), carried on like the finger's state in proportion
     // to this tick's turn; a rigid one's give stays exactly 0.
