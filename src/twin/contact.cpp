@@ -292,10 +292,14 @@ void CircleContact::add(const NonlinearFrameModel& model, const Eigen::VectorXd&
 void CircleContact::clear_friction() {
   for (Anchor& a : anchors_) a = Anchor{};
   std::fill(element_anchors_.begin(), element_anchors_.end(), 0);
+  anchored_samples_ = 0;
 }
 
 FrictionCommit CircleContact::commit(const Eigen::VectorXd& q) {
   FrictionCommit report;
+  // Frictionless with no anchor left from an earlier coefficient: nothing
+  // to anchor, slip or forget (the twin commits every finger every tick).
+  if (friction_ <= 0.0 && anchored_samples_ == 0) return report;
   std::fill(touched_.begin(), touched_.end(), 0);
   // The object's frame in the finger frame at λ = 1: centre to_, angle angle_to_.
   auto to_object = [&](const Eigen::Vector2d& p) { return rotated(p - to_, -angle_to_); };
@@ -333,12 +337,14 @@ FrictionCommit CircleContact::commit(const Eigen::VectorXd& q) {
     });
   }
   std::fill(element_anchors_.begin(), element_anchors_.end(), 0);
+  anchored_samples_ = 0;
   for (size_t i = 0; i < anchors_.size(); ++i) {
     if (!touched_[i]) {
       if (anchors_[i].active) report.changed = true;
       anchors_[i] = Anchor{};
     } else {
       ++element_anchors_[i / kSamplesPerElement];
+      ++anchored_samples_;
     }
   }
   return report;

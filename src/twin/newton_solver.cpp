@@ -28,7 +28,14 @@ Evaluation evaluate(const NonlinearFrameModel& model, NonlinearFrameData& data,
         with_tangent ? TangentAccumulator(model, data.tangent) : TangentAccumulator(model);
     for (ForceTerm* term : terms) term->add(model, data.q, lambda, data.term_residual, k);
   }
-  data.residual = data.internal_force - lambda * load + data.term_residual;
+  // The twin's grasp loads the finger through its terms only: an external
+  // load of zeros is skipped, not multiplied (the same residual to the bit).
+  const bool loaded = lambda != 0.0 && (load.array() != 0.0).any();
+  if (loaded) {
+    data.residual = data.internal_force - lambda * load + data.term_residual;
+  } else {
+    data.residual = data.internal_force + data.term_residual;
+  }
   data.reactions.setZero();
   for (int d : model.clamped_dofs) data.reactions(d) = data.residual(d);
   Evaluation ev;
@@ -36,8 +43,10 @@ Evaluation evaluate(const NonlinearFrameModel& model, NonlinearFrameData& data,
   for (int g : model.free_dofs) {
     const double r = data.residual(g);
     ev.inf_norm = std::max(ev.inf_norm, std::abs(r));
-    load_inf = std::max(load_inf, std::abs(lambda * load(g)));
     term_inf = std::max(term_inf, std::abs(data.term_residual(g)));
+  }
+  if (loaded) {
+    for (int g : model.free_dofs) load_inf = std::max(load_inf, std::abs(lambda * load(g)));
   }
   ev.finite = std::isfinite(ev.inf_norm);
   ev.scale = std::max({1.0, load_inf, term_inf});

@@ -119,6 +119,7 @@ class CircleContact : public ForceTerm {
   std::vector<Anchor> anchors_;       // one per sample
   std::vector<char> touched_;         // commit()'s scratch, one per sample
   std::vector<int> element_anchors_;  // active anchors per contact-flank element
+  int anchored_samples_ = 0;          // active anchors in all (their sum)
   double friction_ = 0.0;
   double slip_mm_ = kDefaultFrictionSlipMm;
   double angle_from_ = 0.0;
