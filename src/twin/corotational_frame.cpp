@@ -64,12 +64,14 @@ ElementKinematics element_kinematics(const CorotationalReference& ref, const mod
   // 2θ̄_b²)/30, so an axial force stiffens or softens bending inside the
   // element, not only between elements (docs/twin.md, "Element").
   k.l0 = ref.length_mm;
-  k.ga = (4.0 * k.theta_a - k.theta_b) / 30.0;
-  k.gb = (4.0 * k.theta_b - k.theta_a) / 30.0;
+  // × 1/30, not ÷ 30: three divisions fewer on a latency-bound path.
+  constexpr double kThirtieth = 1.0 / 30.0;
+  k.ga = (4.0 * k.theta_a - k.theta_b) * kThirtieth;
+  k.gb = (4.0 * k.theta_b - k.theta_a) * kThirtieth;
   const double stretch =
       k.ul +
-      k.l0 * (2.0 * k.theta_a * k.theta_a - k.theta_a * k.theta_b + 2.0 * k.theta_b * k.theta_b) /
-          30.0;
+      k.l0 * (2.0 * k.theta_a * k.theta_a - k.theta_a * k.theta_b + 2.0 * k.theta_b * k.theta_b) *
+          kThirtieth;
   k.n = k.ea_l0 * stretch;
   k.ma = k.ei_l0 * (4.0 * k.theta_a + 2.0 * k.theta_b) + k.n * k.l0 * k.ga;
   k.mb = k.ei_l0 * (2.0 * k.theta_a + 4.0 * k.theta_b) + k.n * k.l0 * k.gb;
@@ -387,8 +389,8 @@ bool SparseLdlt::factorize(const Eigen::SparseMatrix<double>& a) {
 
 // Block column K: Y = A(0:K, K) (3×3 blocks), the block triangular solve
 // L(0:K, 0:K) Y = A(0:K, K) over row K's pattern gives Y_I = D_I L(K, I)ᵀ,
-// so L(K, I) = Y_Iᵀ D_I⁻¹ and D_K = A_KK − Σ L(K, I) Y_I; D_K then by its
-// own LDLᵀ (its pivots are those of the scalar LDLᵀ), kept as D_K⁻¹.
+// so L(K, I) = Y_Iᵀ D_I⁻¹ and D_K = A_KK − Σ L(K, I) Y_I, kept as D_K⁻¹;
+// the pivots of D_K's own LDLᵀ are those of the scalar LDLᵀ.
 bool SparseLdlt::factorize_blocked(const Eigen::SparseMatrix<double>& a) {
   const double* ax = a.valuePtr();
   const int* lp = sym_.lp.data();
@@ -423,13 +425,18 @@ bool SparseLdlt::factorize_blocked(const Eigen::SparseMatrix<double>& a) {
       dk.noalias() -= lki * yi;
       Block(lx + 9 * position) = lki;
     }
-    // D_K = L₃ diag(d) L₃ᵀ from its lower triangle.
-    const double d0 = dk(0, 0);
-    const double l10 = dk(1, 0) / d0, l20 = dk(2, 0) / d0;
-    const double d1 = dk(1, 1) - l10 * l10 * d0;
-    const double l21 = (dk(2, 1) - l20 * l10 * d0) / d1;
-    const double d2 = dk(2, 2) - l20 * l20 * d0 - l21 * l21 * d1;
-    const double pivots[3] = {d0, d1, d2};
+    // D_K⁻¹ by its adjugate from the lower triangle: one division on the
+    // path to the next block column (the LDLᵀ of D_K took three in a row
+    // there, about half a column's latency). The pivots of D_K's own LDLᵀ,
+    // for the singularity test and the inertia, are its leading minors'
+    // ratios: d0 = m00, d1 = (m00 m11 − m10²)/m00, d2 = det/(m00 m11 − m10²).
+    const double m00 = dk(0, 0), m10 = dk(1, 0), m20 = dk(2, 0);
+    const double m11 = dk(1, 1), m21 = dk(2, 1), m22 = dk(2, 2);
+    const double cof00 = m11 * m22 - m21 * m21, cof10 = m20 * m21 - m10 * m22;
+    const double cof20 = m10 * m21 - m20 * m11, cof11 = m00 * m22 - m20 * m20;
+    const double cof21 = m10 * m20 - m00 * m21, cof22 = m00 * m11 - m10 * m10;
+    const double det = m00 * cof00 + m10 * cof10 + m20 * cof20;
+    const double pivots[3] = {m00, cof22 / m00, det / cof22};
     for (int j = 0; j < 3; ++j) {
       if (!std::isfinite(pivots[j]) || std::abs(pivots[j]) <= 1e-13 * std::abs(akk(j))) {
         failed_column_ = 3 * k + j;
@@ -439,11 +446,14 @@ bool SparseLdlt::factorize_blocked(const Eigen::SparseMatrix<double>& a) {
       }
       if (pivots[j] < 0.0) ++negative_pivots_;
     }
-    // D_K⁻¹ = L₃⁻ᵀ diag(1/d) L₃⁻¹.
-    Eigen::Matrix3d linv;
-    linv << 1.0, 0.0, 0.0, -l10, 1.0, 0.0, l10 * l21 - l20, -l21, 1.0;
-    const Eigen::Vector3d inv_d(1.0 / d0, 1.0 / d1, 1.0 / d2);
-    Block(dinv + 9 * k).noalias() = linv.transpose() * inv_d.asDiagonal() * linv;
+    const double inv_det = 1.0 / det;
+    double* dk_inv = dinv + 9 * k;  // symmetric: column-major and row-major alike
+    dk_inv[0] = cof00 * inv_det;
+    dk_inv[1] = dk_inv[3] = cof10 * inv_det;
+    dk_inv[2] = dk_inv[6] = cof20 * inv_det;
+    dk_inv[4] = cof11 * inv_det;
+    dk_inv[5] = dk_inv[7] = cof21 * inv_det;
+    dk_inv[8] = cof22 * inv_det;
   }
   factorized_ = true;
   return true;

@@ -22,22 +22,22 @@ inline void small_angle_cos_sin(double angle, double* c, double* s) {
     *s = std::sin(angle);
     return;
   }
+  // Estrin's scheme, not Horner's: the same terms in a tree a third as
+  // deep, since these sit on the twin's latency-bound paths.
   const double u = angle * angle;
-  double ps = -1.0 / 1307674368000.0;  // −1/15!
-  ps = ps * u + 1.0 / 6227020800.0;    // 1/13!
-  ps = ps * u - 1.0 / 39916800.0;      // −1/11!
-  ps = ps * u + 1.0 / 362880.0;        // 1/9!
-  ps = ps * u - 1.0 / 5040.0;
-  ps = ps * u + 1.0 / 120.0;
-  ps = ps * u - 1.0 / 6.0;
+  const double u2 = u * u;
+  const double u4 = u2 * u2;
+  const double s01 = -1.0 / 6.0 + u * (1.0 / 120.0);
+  const double s23 = -1.0 / 5040.0 + u * (1.0 / 362880.0);          // −1/7!, 1/9!
+  const double s45 = -1.0 / 39916800.0 + u * (1.0 / 6227020800.0);  // −1/11!, 1/13!
+  const double s6 = -1.0 / 1307674368000.0;                         // −1/15!
+  const double ps = (s01 + u2 * s23) + u4 * (s45 + u2 * s6);
   *s = angle + angle * u * ps;
-  double pc = 1.0 / 87178291200.0;  // 1/14!
-  pc = pc * u - 1.0 / 479001600.0;  // −1/12!
-  pc = pc * u + 1.0 / 3628800.0;    // 1/10!
-  pc = pc * u - 1.0 / 40320.0;      // −1/8!
-  pc = pc * u + 1.0 / 720.0;
-  pc = pc * u - 1.0 / 24.0;
-  pc = pc * u + 0.5;
+  const double c01 = 0.5 - u * (1.0 / 24.0);
+  const double c23 = 1.0 / 720.0 - u * (1.0 / 40320.0);          // 1/6!, −1/8!
+  const double c45 = 1.0 / 3628800.0 - u * (1.0 / 479001600.0);  // 1/10!, −1/12!
+  const double c6 = 1.0 / 87178291200.0;                         // 1/14!
+  const double pc = (c01 + u2 * c23) + u4 * (c45 + u2 * c6);
   *c = 1.0 - u * pc;
 }
 
@@ -49,17 +49,17 @@ inline double unit_vector_angle(double x, double y) {
   if (!(x > 0.95)) return std::atan2(y, x);
   const double t = y / (1.0 + x);
   const double u = t * t;
-  double p = -1.0 / 23.0;
-  p = p * u + 1.0 / 21.0;
-  p = p * u - 1.0 / 19.0;
-  p = p * u + 1.0 / 17.0;
-  p = p * u - 1.0 / 15.0;
-  p = p * u + 1.0 / 13.0;
-  p = p * u - 1.0 / 11.0;
-  p = p * u + 1.0 / 9.0;
-  p = p * u - 1.0 / 7.0;
-  p = p * u + 1.0 / 5.0;
-  p = p * u - 1.0 / 3.0;
+  const double u2 = u * u;
+  const double u4 = u2 * u2;
+  const double u8 = u4 * u4;
+  // Estrin's scheme (see small_angle_cos_sin): −1/3 + u/5 − u²/7 + … − u¹⁰/23.
+  const double a01 = -1.0 / 3.0 + u * (1.0 / 5.0);
+  const double a23 = -1.0 / 7.0 + u * (1.0 / 9.0);
+  const double a45 = -1.0 / 11.0 + u * (1.0 / 13.0);
+  const double a67 = -1.0 / 15.0 + u * (1.0 / 17.0);
+  const double a89 = -1.0 / 19.0 + u * (1.0 / 21.0);
+  const double a10 = -1.0 / 23.0;
+  const double p = ((a01 + u2 * a23) + u4 * (a45 + u2 * a67)) + u8 * (a89 + u2 * a10);
   return 2.0 * (t + t * u * p);
 }
 
