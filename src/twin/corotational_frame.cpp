@@ -54,7 +54,8 @@ ElementKinematics element_kinematics(const CorotationalReference& ref, const mod
   // relative to the chord, wrapped to [−π, π] so that rotations of any size
   // (chord or node past ±π, several turns) give the same local state.
   const double c0 = ref.cos0, s0 = ref.sin0;
-  const double beta0_minus_beta = unit_vector_angle(c0 * k.c + s0 * k.s, s0 * k.c - c0 * k.s);
+  const double beta0_minus_beta =
+      vector_angle(c0 * d.x() + s0 * d.y(), s0 * d.x() - c0 * d.y(), k.l);
   k.theta_a = wrap_angle(q(2) + beta0_minus_beta);
   k.theta_b = wrap_angle(q(5) + beta0_minus_beta);
   k.ea_l0 = ref.axial_stiffness_n_per_mm;
@@ -246,8 +247,27 @@ SparseLdlt::Symbolic symbolic_factorization(int n_cols, const int* ap, const int
   return out;
 }
 
-using Block = Eigen::Map<Eigen::Matrix3d>;
-using ConstBlock = Eigen::Map<const Eigen::Matrix3d>;
+// 3×3 column-major kernels of the block LDLᵀ, written out: Eigen's fixed
+// 3×3 products (Map<Matrix3d>) on SSE2 packets spilled to the stack (perf
+// annotate); written out they run the factorisation about 20 % faster.
+// out −= a b
+inline void subtract_product(double* out, const double* a, const double* b) {
+  for (int c = 0; c < 3; ++c) {
+    const double b0 = b[3 * c], b1 = b[3 * c + 1], b2 = b[3 * c + 2];
+    out[3 * c] -= a[0] * b0 + a[3] * b1 + a[6] * b2;
+    out[3 * c + 1] -= a[1] * b0 + a[4] * b1 + a[7] * b2;
+    out[3 * c + 2] -= a[2] * b0 + a[5] * b1 + a[8] * b2;
+  }
+}
+
+// out = aᵀ b
+inline void transposed_product(double* out, const double* a, const double* b) {
+  for (int c = 0; c < 3; ++c) {
+    const double b0 = b[3 * c], b1 = b[3 * c + 1], b2 = b[3 * c + 2];
+    for (int r = 0; r < 3; ++r)
+      out[r + 3 * c] = a[3 * r] * b0 + a[3 * r + 1] * b1 + a[3 * r + 2] * b2;
+  }
+}
 
 }  // namespace
 
@@ -408,37 +428,42 @@ bool SparseLdlt::factorize_blocked(const Eigen::SparseMatrix<double>& a) {
       const int* pos = &a_pos_[static_cast<size_t>(9 * t)];
       for (int e = 0; e < 9; ++e) yb[e] += ax[pos[e]];
     }
-    Block ykk(y + 9 * k);
-    Eigen::Matrix3d dk = ykk;
-    const Eigen::Vector3d akk = dk.diagonal();
-    ykk.setZero();
+    // D_K's lower triangle (column-major 3×3: entry (r, c) at r + 3c), and
+    // A_KK's diagonal for the pivot test.
+    double* ykk = y + 9 * k;
+    double m00 = ykk[0], m10 = ykk[1], m20 = ykk[2], m11 = ykk[4], m21 = ykk[5], m22 = ykk[8];
+    const double akk[3] = {m00, m11, m22};
+    std::fill(ykk, ykk + 9, 0.0);
     for (int t = row_start[k]; t < row_start[k + 1]; ++t) {
       const int i = row_column[t];
       const int position = row_position[t];
-      Block yb(y + 9 * i);
-      const Eigen::Matrix3d yi = yb;
-      yb.setZero();
-      for (int p = lp[i]; p < position; ++p) {
-        Block(y + 9 * li[p]).noalias() -= ConstBlock(lx + 9 * p) * yi;
-      }
-      const Eigen::Matrix3d lki = yi.transpose() * ConstBlock(dinv + 9 * i);
-      dk.noalias() -= lki * yi;
-      Block(lx + 9 * position) = lki;
+      double* yb = y + 9 * i;
+      double yi[9];
+      std::copy(yb, yb + 9, yi);
+      std::fill(yb, yb + 9, 0.0);
+      for (int p = lp[i]; p < position; ++p) subtract_product(y + 9 * li[p], lx + 9 * p, yi);
+      // L(K, I) = Y_Iᵀ D_I⁻¹, then D_K −= L(K, I) Y_I (symmetric: its lower triangle).
+      double* lki = lx + 9 * position;
+      transposed_product(lki, yi, dinv + 9 * i);
+      m00 -= lki[0] * yi[0] + lki[3] * yi[1] + lki[6] * yi[2];
+      m10 -= lki[1] * yi[0] + lki[4] * yi[1] + lki[7] * yi[2];
+      m20 -= lki[2] * yi[0] + lki[5] * yi[1] + lki[8] * yi[2];
+      m11 -= lki[1] * yi[3] + lki[4] * yi[4] + lki[7] * yi[5];
+      m21 -= lki[2] * yi[3] + lki[5] * yi[4] + lki[8] * yi[5];
+      m22 -= lki[2] * yi[6] + lki[5] * yi[7] + lki[8] * yi[8];
     }
     // D_K⁻¹ by its adjugate from the lower triangle: one division on the
     // path to the next block column (the LDLᵀ of D_K took three in a row
     // there, about half a column's latency). The pivots of D_K's own LDLᵀ,
     // for the singularity test and the inertia, are its leading minors'
     // ratios: d0 = m00, d1 = (m00 m11 − m10²)/m00, d2 = det/(m00 m11 − m10²).
-    const double m00 = dk(0, 0), m10 = dk(1, 0), m20 = dk(2, 0);
-    const double m11 = dk(1, 1), m21 = dk(2, 1), m22 = dk(2, 2);
     const double cof00 = m11 * m22 - m21 * m21, cof10 = m20 * m21 - m10 * m22;
     const double cof20 = m10 * m21 - m20 * m11, cof11 = m00 * m22 - m20 * m20;
     const double cof21 = m10 * m20 - m00 * m21, cof22 = m00 * m11 - m10 * m10;
     const double det = m00 * cof00 + m10 * cof10 + m20 * cof20;
     const double pivots[3] = {m00, cof22 / m00, det / cof22};
     for (int j = 0; j < 3; ++j) {
-      if (!std::isfinite(pivots[j]) || std::abs(pivots[j]) <= 1e-13 * std::abs(akk(j))) {
+      if (!std::isfinite(pivots[j]) || std::abs(pivots[j]) <= 1e-13 * std::abs(akk[j])) {
         failed_column_ = 3 * k + j;
         // Clean the scratch of the blocks gathered but not yet eliminated.
         std::fill(y_.begin(), y_.end(), 0.0);
@@ -468,23 +493,38 @@ void SparseLdlt::solve_in_place(Eigen::Ref<Eigen::VectorXd> b) const {
   const double* lx = lx_.data();
   double* x = b.data();
   if (blocked_) {
+    // Written out like the factorisation's kernels (column-major 3×3 blocks).
     const int nb = n_ / 3;
-    using Vec = Eigen::Map<Eigen::Vector3d>;
+    const double* dinv = d_.data();
     for (int j = 0; j < nb; ++j) {  // L y = b
-      const Eigen::Vector3d bj = Vec(x + 3 * j);
-      for (int p = lp[j]; p < lp[j + 1]; ++p)
-        Vec(x + 3 * li[p]).noalias() -= ConstBlock(lx + 9 * p) * bj;
+      const double b0 = x[3 * j], b1 = x[3 * j + 1], b2 = x[3 * j + 2];
+      for (int p = lp[j]; p < lp[j + 1]; ++p) {
+        const double* l = lx + 9 * p;
+        double* xi = x + 3 * li[p];
+        xi[0] -= l[0] * b0 + l[3] * b1 + l[6] * b2;
+        xi[1] -= l[1] * b0 + l[4] * b1 + l[7] * b2;
+        xi[2] -= l[2] * b0 + l[5] * b1 + l[8] * b2;
+      }
     }
     for (int j = 0; j < nb; ++j) {
-      const Eigen::Vector3d bj = Vec(x + 3 * j);
-      Vec(x + 3 * j).noalias() = ConstBlock(d_.data() + 9 * j) * bj;
+      const double* m = dinv + 9 * j;
+      const double b0 = x[3 * j], b1 = x[3 * j + 1], b2 = x[3 * j + 2];
+      x[3 * j] = m[0] * b0 + m[3] * b1 + m[6] * b2;
+      x[3 * j + 1] = m[1] * b0 + m[4] * b1 + m[7] * b2;
+      x[3 * j + 2] = m[2] * b0 + m[5] * b1 + m[8] * b2;
     }
     for (int j = nb - 1; j >= 0; --j) {  // Lᵀ x = y
-      Eigen::Vector3d bj = Vec(x + 3 * j);
+      double b0 = x[3 * j], b1 = x[3 * j + 1], b2 = x[3 * j + 2];
       for (int p = lp[j]; p < lp[j + 1]; ++p) {
-        bj.noalias() -= ConstBlock(lx + 9 * p).transpose() * Vec(x + 3 * li[p]);
+        const double* l = lx + 9 * p;
+        const double* xi = x + 3 * li[p];
+        b0 -= l[0] * xi[0] + l[1] * xi[1] + l[2] * xi[2];
+        b1 -= l[3] * xi[0] + l[4] * xi[1] + l[5] * xi[2];
+        b2 -= l[6] * xi[0] + l[7] * xi[1] + l[8] * xi[2];
       }
-      Vec(x + 3 * j) = bj;
+      x[3 * j] = b0;
+      x[3 * j + 1] = b1;
+      x[3 * j + 2] = b2;
     }
     return;
   }

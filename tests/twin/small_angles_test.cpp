@@ -49,5 +49,22 @@ TEST(SmallAngles, UnitVectorAngleAgreesWithAtan2ToAFewUlp) {
   EXPECT_TRUE(std::isnan(unit_vector_angle(std::nan(""), 0.0)));
 }
 
+// The element hands over its chord unnormalised, with its length.
+TEST(SmallAngles, VectorAngleOfAnyLengthAgreesWithAtan2ToAFewUlp) {
+  double worst = 0.0;
+  for (const double length : {1e-3, 0.37, 2.5, 41.0, 1e4}) {
+    for (int k = -20000; k <= 20000; ++k) {
+      const double angle = 0.45 * k / 20000.0;  // both sides of the switch
+      const double x = length * std::cos(angle), y = length * std::sin(angle);
+      const double want = std::atan2(y, x);
+      const double got = vector_angle(x, y, std::hypot(x, y));
+      worst = std::max(worst, std::fabs(got - want) / (kUlp * std::max(std::fabs(want), 1e-300)));
+    }
+  }
+  EXPECT_LE(worst, 4.0) << "worst error in ulp";
+  EXPECT_EQ(vector_angle(3.0, 0.0, 3.0), 0.0);
+  EXPECT_EQ(vector_angle(-2.0, 0.0, 2.0), std::atan2(0.0, -2.0));  // libm's branch
+}
+
 }  // namespace
 }  // namespace ropegrip::twin

@@ -41,13 +41,14 @@ inline void small_angle_cos_sin(double angle, double* c, double* s) {
   *c = 1.0 - u * pc;
 }
 
-// atan2(y, x) of a unit vector (x, y): for x > 0.95 (|angle| < 0.318 rad),
-// the half-angle form 2·atan(t), t = y/(1 + x) with |t| < 0.161, and atan's
-// series to t²³ (the first term left out is under 10⁻¹⁸ of t); else
-// std::atan2.
-inline double unit_vector_angle(double x, double y) {
-  if (!(x > 0.95)) return std::atan2(y, x);
-  const double t = y / (1.0 + x);
+// atan2(y, x) of a vector (x, y) whose length is known: for x > 0.95 ·
+// length (|angle| < 0.318 rad), the half-angle form 2·atan(t), t = y/(length
+// + x) with |t| < 0.161, and atan's series to t²³ (the first term left out is
+// under 10⁻¹⁸ of t); else std::atan2. Given the length, the vector need not
+// be normalised first: one division, not two, on the element's path.
+inline double vector_angle(double x, double y, double length) {
+  if (!(x > 0.95 * length)) return std::atan2(y, x);
+  const double t = y / (length + x);
   const double u = t * t;
   const double u2 = u * u;
   const double u4 = u2 * u2;
@@ -61,6 +62,11 @@ inline double unit_vector_angle(double x, double y) {
   const double a10 = -1.0 / 23.0;
   const double p = ((a01 + u2 * a23) + u4 * (a45 + u2 * a67)) + u8 * (a89 + u2 * a10);
   return 2.0 * (t + t * u * p);
+}
+
+// atan2(y, x) of a unit vector (x, y).
+inline double unit_vector_angle(double x, double y) {
+  return vector_angle(x, y, 1.0);
 }
 
 // v turned by `angle` (a node's rotation, an offset carried with it).
