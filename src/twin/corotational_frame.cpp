@@ -53,9 +53,11 @@ ElementKinematics element_kinematics(const CorotationalReference& ref, const mod
   // β0 − β from the two chord directions, in (−π, π]; then the node rotations
   // relative to the chord, wrapped to [−π, π] so that rotations of any size
   // (chord or node past ±π, several turns) give the same local state.
-  const double c0 = ref.cos0, s0 = ref.sin0;
-  const double beta0_minus_beta =
-      vector_angle(c0 * d.x() + s0 * d.y(), s0 * d.x() - c0 * d.y(), k.l);
+  // From the dot and cross products with the rest chord d0, of length
+  // l0·l: no normalising on the path, and exactly 0 at rest (d = d0).
+  const Eigen::Vector2d& d0 = ref.chord_mm;
+  const double beta0_minus_beta = vector_angle(
+      d0.x() * d.x() + d0.y() * d.y(), d0.y() * d.x() - d0.x() * d.y(), ref.length_mm * k.l);
   k.theta_a = wrap_angle(q(2) + beta0_minus_beta);
   k.theta_b = wrap_angle(q(5) + beta0_minus_beta);
   k.ea_l0 = ref.axial_stiffness_n_per_mm;
@@ -141,10 +143,6 @@ CorotationalReference corotational_reference(const model::MeshElement& e,
   CorotationalReference ref;
   ref.chord_mm = xb0 - xa0;
   ref.length_mm = ref.chord_mm.norm();
-  // As element_kinematics computes the current direction, so that q = 0 gives β = β0 exactly.
-  const double inv_l0 = 1.0 / ref.length_mm;
-  ref.cos0 = ref.chord_mm.x() * inv_l0;
-  ref.sin0 = ref.chord_mm.y() * inv_l0;
   ref.axial_stiffness_n_per_mm = youngs_modulus_mpa * e.area_mm2 / ref.length_mm;
   ref.bending_stiffness_nmm = youngs_modulus_mpa * e.second_moment_mm4 / ref.length_mm;
   return ref;

@@ -42,10 +42,8 @@ void corotational_element(const model::MeshElement& e, const Eigen::Vector2d& xa
 struct CorotationalReference {
   Eigen::Vector2d chord_mm = Eigen::Vector2d::Zero();  // xb0 − xa0
   double length_mm = 0.0;                              // l0
-  double cos0 = 1.0;                                   // reference chord direction (β0)
-  double sin0 = 0.0;
-  double axial_stiffness_n_per_mm = 0.0;  // EA/l0
-  double bending_stiffness_nmm = 0.0;     // EI/l0
+  double axial_stiffness_n_per_mm = 0.0;               // EA/l0
+  double bending_stiffness_nmm = 0.0;                  // EI/l0
 };
 
 CorotationalReference corotational_reference(const model::MeshElement& e,
