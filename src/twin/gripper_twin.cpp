@@ -7,6 +7,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <exception>
+#include <limits>
 #include <mutex>
 #include <sstream>
 #include <stdexcept>
@@ -471,17 +472,50 @@ Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centr
   // the finger: find the give δ with δ = F(δ)/k. Newton on g(δ) = δ − F(δ)/k
   // with dF/dδ = −s, s the finger's own stiffness there, measured from the
   // iterates (secant) and carried to the next tick.
+  //
+  // With friction the force's direction can alternate between two values
+  // from one give to the next (stick and slip of the regularised friction
+  // as the circle moves along it; docs/twin.md "Compliant object"), and the
+  // give never settles along either. So with friction the direction is
+  // held from the tick's first iterate (like the friction's cones, it
+  // follows the force from tick to tick); without, it is held at the mean
+  // of the last two after 8 iterations (a frictionless give settles in at
+  // most 5 in the paper's grasps). Along a held direction δ is a scalar
+  // root: g(δ) = δ − |F(δ)|/k rises with δ but has kinks where friction
+  // sticks (dF/dδ is then the friction's stick stiffness, thousands of
+  // N/mm), so Newton gives way to a bracket: the last tick's stiffness, the
+  // step doubled while g keeps its sign, then regula falsi (Illinois).
+  const int free_direction_iterations = f.contact.friction_coefficient() > 0.0 ? 1 : 8;
+  constexpr int kMaxIterations = 80;
+  constexpr double kMaxGiveStepMm = 0.25;  // a step the finger's Newton starts near
   const double k = grasp_.object_stiffness_n_per_mm;
   const Eigen::Vector2d nominal = centre - f.give_mm * f.give_dir;
   Eigen::Vector2d at = centre;
   double last_give = -1.0, last_force = 0.0;
-  for (int it = 0; it < 40; ++it) {
+  Eigen::Vector2d last_dir = f.give_dir;
+  const double slope_in = f.give_slope_n_per_mm;  // from the last tick's settled give
+  // The bracket along the held direction: g(below) < 0 < g(above).
+  double below = 0.0, g_below = 0.0, above = 0.0, g_above = 0.0;
+  bool has_below = false, has_above = false;
+  int same_side = 0;    // Illinois: iterates in a row on one side (sign, count)
+  double expand = 1.0;  // the step's growth while nothing brackets the root
+  for (int it = 0; it < kMaxIterations; ++it) {
     const ContactResult r = f.contact.evaluate(f.data.q);
     const double force = r.in_contact ? r.force_n : 0.0;
-    if (force > 0.0) f.give_dir = -r.force_on_finger_n / r.force_n;
-    if (last_give >= 0.0 && std::fabs(f.give_mm - last_give) > 1e-6) {
-      const double s = -(force - last_force) / (f.give_mm - last_give);
-      if (s > 1e-6 && std::isfinite(s)) f.give_slope_n_per_mm = s;
+    const bool held = it >= free_direction_iterations;
+    if (!held) {
+      last_dir = f.give_dir;
+      if (force > 0.0) f.give_dir = -r.force_on_finger_n / r.force_n;
+      if (last_give >= 0.0 && std::fabs(f.give_mm - last_give) > 1e-6) {
+        const double s = -(force - last_force) / (f.give_mm - last_give);
+        if (s > 1e-6 && std::isfinite(s)) f.give_slope_n_per_mm = s;
+      }
+    } else if (it == free_direction_iterations) {
+      const Eigen::Vector2d mean = f.give_dir + last_dir;
+      if (mean.norm() > 0.0) f.give_dir = mean.normalized();
+      // Secants across an alternating direction measure the alternation,
+      // not the finger: the next tick starts from this tick's first.
+      f.give_slope_n_per_mm = slope_in;
     }
     const double g = f.give_mm - force / k;
     // The solver's own force tolerance (10⁻⁵ N, relative above 1 N): the
@@ -490,9 +524,35 @@ Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centr
       f.last_give_step_mm = f.give_mm - f.give_previous_mm;
       return at;
     }
+    double next_give = std::max(0.0, f.give_mm - g / (1.0 + f.give_slope_n_per_mm / k));
+    if (held && it > free_direction_iterations) {  // an iterate along the held direction
+      const int side = g > 0.0 ? 1 : -1;
+      same_side = (same_side * side > 0) ? same_side + side : side;
+      if (g > 0.0) {
+        above = f.give_mm;
+        g_above = g;
+        has_above = true;
+        if (same_side >= 2) g_below *= 0.5;
+      } else {
+        below = f.give_mm;
+        g_below = g;
+        has_below = true;
+        if (same_side <= -2) g_above *= 0.5;
+      }
+      if (has_below && has_above) {
+        next_give = below - g_below * (above - below) / (g_above - g_below);
+        if (!(next_give > below && next_give < above)) next_give = 0.5 * (below + above);
+      } else {
+        // Not bracketed yet: the chord step, doubled each time g keeps its sign.
+        const double step = -g / (1.0 + slope_in / k);
+        next_give = std::max(0.0, f.give_mm + expand * step);
+        expand *= 2.0;
+        if (has_above && next_give <= 0.0) next_give = 0.5 * above;
+      }
+    }
     last_give = f.give_mm;
     last_force = force;
-    f.give_mm = std::max(0.0, f.give_mm - g / (1.0 + f.give_slope_n_per_mm / k));
+    f.give_mm = std::clamp(next_give, f.give_mm - kMaxGiveStepMm, f.give_mm + kMaxGiveStepMm);
     const Eigen::Vector2d next = nominal + f.give_mm * f.give_dir;
     f.contact.set_circle(at, next, radius, angle_rad, angle_rad);
     const NewtonReport rep =

@@ -192,12 +192,13 @@ TEST(GripperTwin, SolverThreadsGiveTheSameGraspBitForBit) {
 // on the threads: the twin refuses to go on from there, on any thread count,
 // and the failure itself is the same.
 TEST(GripperTwin, AfterAFailedTickTheTwinRefusesToStep) {
-  const model::GripperConfig c = paper();
-  GraspCase g;  // a compliant object with friction: its give does not settle
+  // A penalty of 10⁹ N/mm (the config's largest): Newton cannot follow the
+  // first touch, the tick throws.
+  model::GripperConfig c = paper();
+  c.twin.rigid_contact_stiffness_n_per_mm = 1e9;
+  GraspCase g;
   g.diameter_mm = 90.0;
   g.contact_node = 11;
-  g.friction_coefficient = 0.5;
-  g.object_stiffness_n_per_mm = 5.0;
   std::string first_failure;
   for (int threads : {1, 2}) {
     GripperTwin twin(c, g, threads);
@@ -318,6 +319,35 @@ TEST(GripperTwin, ACompliantObjectGivesWayFOverKInSeriesWithTheFinger) {
   // The soft grasp needs more travel to reach the final force.
   EXPECT_GT(soft.samples[static_cast<size_t>(soft.force_reached_tick)].microsteps,
             rigid.samples[static_cast<size_t>(rigid.force_reached_tick)].microsteps);
+}
+
+// With friction the force's direction alternates from one give to the next;
+// held for the tick, the give settles along it (docs/twin.md "Compliant
+// object"). Before, this grasp stopped at 1.590 s: "the compliant object's
+// give did not settle".
+TEST(GripperTwin, ACompliantObjectWithFrictionSettlesItsGive) {
+  const model::GripperConfig c = paper();
+  GraspCase g;
+  g.diameter_mm = 90.0;
+  g.contact_node = 11;
+  g.friction_coefficient = 0.5;
+  g.object_stiffness_n_per_mm = 5.0;
+  const GraspRun run = simulate_grasp(c, g);
+  ASSERT_GE(run.force_reached_tick, 0);
+  long in_contact = 0;
+  for (const TwinSample& s : run.samples) {
+    for (const FingerSample& f : s.fingers) {
+      if (!f.in_contact) continue;
+      ++in_contact;
+      // The spring takes the whole force, friction included.
+      ASSERT_NEAR(f.object_give_mm, f.true_force_n / 5.0, 1e-5 * std::max(1.0, f.true_force_n));
+    }
+  }
+  EXPECT_GT(in_contact, 1000);
+  // Friction on a soft object: the force still reaches the final 10 N.
+  double mean = 0.0;
+  for (const FingerSample& f : run.samples.back().fingers) mean += f.true_force_n / 3.0;
+  EXPECT_GT(mean, c.grasp.final_force_n);
 }
 
 TEST(GripperTwin, RefusesCasesItCannotRun) {
