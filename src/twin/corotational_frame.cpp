@@ -54,10 +54,11 @@ ElementKinematics element_kinematics(const CorotationalReference& ref, const mod
   // relative to the chord, wrapped to [−π, π] so that rotations of any size
   // (chord or node past ±π, several turns) give the same local state.
   // From the dot and cross products with the rest chord d0, of length
-  // l0·l: no normalising on the path, and exactly 0 at rest (d = d0).
+  // l0·l: no normalising on the path. The cross product is d0 × du (d0 × d0
+  // = 0): exactly 0 at rest even where the compiler fuses a multiply-add.
   const Eigen::Vector2d& d0 = ref.chord_mm;
   const double beta0_minus_beta = vector_angle(
-      d0.x() * d.x() + d0.y() * d.y(), d0.y() * d.x() - d0.x() * d.y(), ref.length_mm * k.l);
+      d0.x() * d.x() + d0.y() * d.y(), d0.y() * du.x() - d0.x() * du.y(), ref.length_mm * k.l);
   k.theta_a = wrap_angle(q(2) + beta0_minus_beta);
   k.theta_b = wrap_angle(q(5) + beta0_minus_beta);
   k.ea_l0 = ref.axial_stiffness_n_per_mm;
@@ -258,6 +259,29 @@ inline void subtract_product(double* out, const double* a, const double* b) {
   }
 }
 
+// The LDLᵀ of a symmetric 3×3 block (its lower triangle): the pivots d,
+// and its inverse L⁻ᵀ diag(1/d) L⁻¹ into inv (column-major). Three
+// divisions in a row, for the blocks whose adjugate would lose digits.
+inline void ldlt_block_inverse(double m00, double m10, double m20, double m11, double m21,
+                               double m22, double* pivots, double* inv) {
+  const double l10 = m10 / m00, l20 = m20 / m00;
+  const double d1 = m11 - l10 * l10 * m00;
+  const double l21 = (m21 - l20 * l10 * m00) / d1;
+  const double d2 = m22 - l20 * l20 * m00 - l21 * l21 * d1;
+  pivots[0] = m00;
+  pivots[1] = d1;
+  pivots[2] = d2;
+  // L⁻¹ has rows (1, 0, 0), (a, 1, 0), (b, c, 1).
+  const double a = -l10, b = l10 * l21 - l20, c = -l21;
+  const double i0 = 1.0 / m00, i1 = 1.0 / d1, i2 = 1.0 / d2;
+  inv[0] = i0 + a * a * i1 + b * b * i2;
+  inv[1] = inv[3] = a * i1 + b * c * i2;
+  inv[2] = inv[6] = b * i2;
+  inv[4] = i1 + c * c * i2;
+  inv[5] = inv[7] = c * i2;
+  inv[8] = i2;
+}
+
 // out = aᵀ b
 inline void transposed_product(double* out, const double* a, const double* b) {
   for (int c = 0; c < 3; ++c) {
@@ -455,11 +479,25 @@ bool SparseLdlt::factorize_blocked(const Eigen::SparseMatrix<double>& a) {
     // there, about half a column's latency). The pivots of D_K's own LDLᵀ,
     // for the singularity test and the inertia, are its leading minors'
     // ratios: d0 = m00, d1 = (m00 m11 − m10²)/m00, d2 = det/(m00 m11 − m10²).
+    // Where the determinant or the 2×2 minor cancels by more than six
+    // digits (an ill-conditioned or near-singular block: the adjugate's
+    // error grows as ε·λ₁²/λ₂, the LDLᵀ's as ε·λ₁/λ₃), the LDLᵀ itself.
+    double* dk_inv = dinv + 9 * k;  // symmetric: column-major and row-major alike
     const double cof00 = m11 * m22 - m21 * m21, cof10 = m20 * m21 - m10 * m22;
     const double cof20 = m10 * m21 - m20 * m11, cof11 = m00 * m22 - m20 * m20;
     const double cof21 = m10 * m20 - m00 * m21, cof22 = m00 * m11 - m10 * m10;
     const double det = m00 * cof00 + m10 * cof10 + m20 * cof20;
-    const double pivots[3] = {m00, cof22 / m00, det / cof22};
+    const double det_terms = std::abs(m00 * cof00) + std::abs(m10 * cof10) + std::abs(m20 * cof20);
+    const double minor_terms = std::abs(m00 * m11) + m10 * m10;
+    double pivots[3];
+    const bool adjugate = std::abs(det) > 1e-6 * det_terms && std::abs(cof22) > 1e-6 * minor_terms;
+    if (adjugate) {
+      pivots[0] = m00;
+      pivots[1] = cof22 / m00;
+      pivots[2] = det / cof22;
+    } else {
+      ldlt_block_inverse(m00, m10, m20, m11, m21, m22, pivots, dk_inv);
+    }
     for (int j = 0; j < 3; ++j) {
       if (!std::isfinite(pivots[j]) || std::abs(pivots[j]) <= 1e-13 * std::abs(akk[j])) {
         failed_column_ = 3 * k + j;
@@ -469,14 +507,15 @@ bool SparseLdlt::factorize_blocked(const Eigen::SparseMatrix<double>& a) {
       }
       if (pivots[j] < 0.0) ++negative_pivots_;
     }
-    const double inv_det = 1.0 / det;
-    double* dk_inv = dinv + 9 * k;  // symmetric: column-major and row-major alike
-    dk_inv[0] = cof00 * inv_det;
-    dk_inv[1] = dk_inv[3] = cof10 * inv_det;
-    dk_inv[2] = dk_inv[6] = cof20 * inv_det;
-    dk_inv[4] = cof11 * inv_det;
-    dk_inv[5] = dk_inv[7] = cof21 * inv_det;
-    dk_inv[8] = cof22 * inv_det;
+    if (adjugate) {
+      const double inv_det = 1.0 / det;
+      dk_inv[0] = cof00 * inv_det;
+      dk_inv[1] = dk_inv[3] = cof10 * inv_det;
+      dk_inv[2] = dk_inv[6] = cof20 * inv_det;
+      dk_inv[4] = cof11 * inv_det;
+      dk_inv[5] = dk_inv[7] = cof21 * inv_det;
+      dk_inv[8] = cof22 * inv_det;
+    }
   }
   factorized_ = true;
   return true;

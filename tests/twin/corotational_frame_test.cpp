@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <random>
 #include <stdexcept>
+#include <vector>
 
 #include "finite_difference.hpp"
 #include "ropegrip/model/angles.hpp"
@@ -315,6 +316,52 @@ TEST(CorotationalModel, SparseLdltSolvesLikeADenseFactorisationAndCountsNegative
   }
   std::printf("[ figure ] deformed (non-equilibrium) finger state: %ld negative eigenvalues\n",
               static_cast<long>((lambda.array() < 0.0).count()));
+}
+
+// Two 3×3 node blocks, the first Q·diag(λ)·Qᵀ, as the factorisation sees
+// them: the upper triangle of a full 6×6 pattern.
+Eigen::SparseMatrix<double> two_node_blocks(const Eigen::Vector3d& lambda, double coupling) {
+  const Eigen::Matrix3d q =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1.0, 2.0, 3.0).normalized()).toRotationMatrix();
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(6, 6);
+  a.topLeftCorner<3, 3>() = q * lambda.asDiagonal() * q.transpose();
+  a.bottomRightCorner<3, 3>() = Eigen::Matrix3d::Identity() * 2.0 + Eigen::Matrix3d::Constant(0.1);
+  a.topRightCorner<3, 3>() = Eigen::Matrix3d::Constant(coupling);
+  a.bottomLeftCorner<3, 3>() = a.topRightCorner<3, 3>().transpose();
+  Eigen::SparseMatrix<double> upper(6, 6);
+  std::vector<Eigen::Triplet<double>> entries;
+  for (int c = 0; c < 6; ++c)
+    for (int r = 0; r <= c; ++r) entries.emplace_back(r, c, a(r, c));
+  upper.setFromTriplets(entries.begin(), entries.end());
+  upper.makeCompressed();
+  return upper;
+}
+
+// A node block whose eigenvalues span ten decades: its inverse by the
+// adjugate alone erred by 12 % here (the determinant cancels), the LDLᵀ's
+// by about 10⁻⁵ (review of 2026-12-22); the factorisation falls back to it.
+TEST(CorotationalModel, SparseLdltKeepsAnIllConditionedNodeBlockAccurate) {
+  const Eigen::SparseMatrix<double> a = two_node_blocks({1.0, 1e-6, 1e-10}, 1e-3);
+  SparseLdlt ldlt;
+  ldlt.analyze(a);
+  ASSERT_TRUE(ldlt.factorize(a));
+  const Eigen::MatrixXd upper = Eigen::MatrixXd(a);
+  const Eigen::MatrixXd dense = upper.selfadjointView<Eigen::Upper>();
+  const Eigen::VectorXd b = Eigen::VectorXd::LinSpaced(6, -1.0, 2.0);
+  Eigen::VectorXd x = b;
+  ldlt.solve_in_place(x);
+  const Eigen::VectorXd want = dense.ldlt().solve(b);
+  EXPECT_LT((x - want).cwiseAbs().maxCoeff(), 1e-3 * want.cwiseAbs().maxCoeff());
+  // The coupling makes it indefinite: its inertia, as the dense eigenvalues.
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(dense);
+  EXPECT_EQ(ldlt.negative_pivots(), (eig.eigenvalues().array() < 0.0).count());
+  EXPECT_GT(ldlt.negative_pivots(), 0);
+  // A rank-2 node block is singular: reported, not factorised.
+  const Eigen::SparseMatrix<double> singular = two_node_blocks({1.0, 1e-6, 0.0}, 0.0);
+  ldlt.analyze(singular);
+  EXPECT_FALSE(ldlt.factorize(singular));
+  EXPECT_GE(ldlt.failed_column(), 0);
+  EXPECT_LT(ldlt.failed_column(), 3);
 }
 
 TEST(CorotationalModel, SingularMatrixIsReportedNotFactorised) {
