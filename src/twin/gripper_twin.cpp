@@ -59,7 +59,8 @@ struct GripperTwin::Finger {
         reference(design.config.twin.reference_noise_n, reference_seed),
         zero_load(Eigen::VectorXd::Zero(frame.dof_count)),
         q_last(Eigen::VectorXd::Zero(frame.dof_count)),
-        q_scratch(Eigen::VectorXd::Zero(frame.dof_count)) {}
+        q_scratch(Eigen::VectorXd::Zero(frame.dof_count)),
+        q_give(Eigen::VectorXd::Zero(frame.dof_count)) {}
 
   FingerTruth truth;
   FingerLinkage linkage;
@@ -77,6 +78,7 @@ struct GripperTwin::Finger {
   // and the finger's turn between them.
   Eigen::VectorXd q_last;
   Eigen::VectorXd q_scratch;
+  Eigen::VectorXd q_give;  // settle_give: the state before a give step, for its retry
   double last_step_rad = 0.0;
   // The linkage's last answer: the finger angle at last_travel_mm.
   bool has_travel = false;
@@ -477,17 +479,19 @@ Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centr
   // from one give to the next (stick and slip of the regularised friction
   // as the circle moves along it; docs/twin.md "Compliant object"), and the
   // give never settles along either. So with friction the direction is
-  // held from the tick's first iterate (like the friction's cones, it
-  // follows the force from tick to tick); without, it is held at the mean
-  // of the last two after 8 iterations (a frictionless give settles in at
-  // most 5 in the paper's grasps). Along a held direction δ is a scalar
+  // the force's at the tick's first iterate, held for the tick (like the
+  // friction's cones, it follows the force from tick to tick); without, it
+  // is held at the mean of the last two after 8 iterations (a frictionless
+  // give settles in at most 5 in the paper's grasps). Along a held direction δ is a scalar
   // root: g(δ) = δ − |F(δ)|/k rises with δ but has kinks where friction
   // sticks (dF/dδ is then the friction's stick stiffness, thousands of
   // N/mm), so Newton gives way to a bracket: the last tick's stiffness, the
   // step doubled while g keeps its sign, then regula falsi (Illinois).
-  const int free_direction_iterations = f.contact.friction_coefficient() > 0.0 ? 1 : 8;
+  const bool friction = f.contact.friction_coefficient() > 0.0;
+  const int free_direction_iterations = friction ? 1 : 8;
   constexpr int kMaxIterations = 80;
   constexpr double kMaxGiveStepMm = 0.25;  // a step the finger's Newton starts near
+  constexpr int kMaxGiveHalvings = 6;
   const double k = grasp_.object_stiffness_n_per_mm;
   const Eigen::Vector2d nominal = centre - f.give_mm * f.give_dir;
   Eigen::Vector2d at = centre;
@@ -510,19 +514,28 @@ Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centr
         const double s = -(force - last_force) / (f.give_mm - last_give);
         if (s > 1e-6 && std::isfinite(s)) f.give_slope_n_per_mm = s;
       }
-    } else if (it == free_direction_iterations) {
-      const Eigen::Vector2d mean = f.give_dir + last_dir;
-      if (mean.norm() > 0.0) f.give_dir = mean.normalized();
-      // Secants across an alternating direction measure the alternation,
-      // not the finger: the next tick starts from this tick's first.
-      f.give_slope_n_per_mm = slope_in;
     }
     const double g = f.give_mm - force / k;
     // The solver's own force tolerance (10⁻⁵ N, relative above 1 N): the
     // spring and the contact agree as well as the equilibrium itself holds.
     if (std::fabs(g) * k <= 1e-5 * std::max(1.0, force)) {
       f.last_give_step_mm = f.give_mm - f.give_previous_mm;
+      // Along a held direction, the secant of the last two iterates is the
+      // stiffness the next tick starts from (within what a finger can be:
+      // a stuck anchor's stiffness, thousands of N/mm, would stall it).
+      if (held && last_give >= 0.0 && std::fabs(f.give_mm - last_give) > 1e-6) {
+        const double s = -(force - last_force) / (f.give_mm - last_give);
+        if (s > 1e-3 && s < 1e3) f.give_slope_n_per_mm = s;
+      }
       return at;
+    }
+    if (it == free_direction_iterations && !friction) {
+      // Frictionless, still unsettled: hold the mean of the last two.
+      const Eigen::Vector2d mean = f.give_dir + last_dir;
+      if (mean.norm() > 0.0) f.give_dir = mean.normalized();
+      // Secants across an alternating direction measure the alternation,
+      // not the finger: the chord steps start from this tick's first.
+      f.give_slope_n_per_mm = slope_in;
     }
     double next_give = std::max(0.0, f.give_mm - g / (1.0 + f.give_slope_n_per_mm / k));
     if (held && it > free_direction_iterations) {  // an iterate along the held direction
@@ -552,18 +565,30 @@ Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centr
     }
     last_give = f.give_mm;
     last_force = force;
-    f.give_mm = std::clamp(next_give, f.give_mm - kMaxGiveStepMm, f.give_mm + kMaxGiveStepMm);
-    const Eigen::Vector2d next = nominal + f.give_mm * f.give_dir;
-    f.contact.set_circle(at, next, radius, angle_rad, angle_rad);
-    const NewtonReport rep =
-        solve_static(f.frame, f.data, f.zero_load, 1, solver_options_, {&f.rope_term, &f.contact});
-    *iterations += rep.iterations;
-    if (!rep.converged) {
-      throw GraspFailure("twin: finger " + std::to_string(finger + 1) + " at t = " + fmt(time_s) +
-                         " s: no equilibrium with the object's give " + fmt(f.give_mm) + " mm (" +
-                         rep.reason + ")");
+    // A step the finger's Newton cannot follow (friction holding the flank
+    // as the circle moves) is halved, from the state before it.
+    double step =
+        std::clamp(next_give, f.give_mm - kMaxGiveStepMm, f.give_mm + kMaxGiveStepMm) - last_give;
+    f.q_give = f.data.q;
+    for (int halving = 0;; ++halving) {
+      f.give_mm = last_give + step;
+      const Eigen::Vector2d next = nominal + f.give_mm * f.give_dir;
+      f.contact.set_circle(at, next, radius, angle_rad, angle_rad);
+      const NewtonReport rep = solve_static(f.frame, f.data, f.zero_load, 1, solver_options_,
+                                            {&f.rope_term, &f.contact});
+      *iterations += rep.iterations;
+      if (rep.converged) {
+        at = next;
+        break;
+      }
+      if (halving == kMaxGiveHalvings) {
+        throw GraspFailure("twin: finger " + std::to_string(finger + 1) + " at t = " + fmt(time_s) +
+                           " s: no equilibrium with the object's give " + fmt(f.give_mm) + " mm (" +
+                           rep.reason + ")");
+      }
+      f.data.q = f.q_give;
+      step *= 0.5;
     }
-    at = next;
   }
   throw GraspFailure("twin: finger " + std::to_string(finger + 1) + " at t = " + fmt(time_s) +
                      " s: the compliant object's give did not settle");
@@ -630,7 +655,9 @@ GraspRun simulate_grasp(const model::GripperConfig& config, const GraspCase& gra
   const long max_ticks = static_cast<long>(ticks);
   // Reserved once: growing the vector tick by tick copied every sample kept
   // so far at each doubling (3 % of a grasp's time, with its page faults).
-  run.samples.reserve(static_cast<size_t>(max_ticks));
+  // The bound is the closing's worst case, about twice a grasp: capped so
+  // that a long grasp grows past it instead of reserving it all at once.
+  run.samples.reserve(static_cast<size_t>(std::min(max_ticks, 1L << 15)));
   for (long tick = 0; tick < max_ticks; ++tick) {
     const double t = tick * dt;
     const long position = move.advance(dt, target);

@@ -163,6 +163,35 @@ TEST(CircleContact, FrictionHoldsTheFingerUntilTheCone) {
   EXPECT_GE(slid.friction_force_n, 0.85 * 0.5 * stuck.normal_force_n);
 }
 
+// Friction turned off with anchors in place: the next commit forgets them
+// (a frictionless commit with no anchor returns at once; with anchors left
+// from a coefficient it must still clear them), and no friction acts after.
+TEST(CircleContact, ACommitAfterFrictionIsTurnedOffForgetsTheAnchors) {
+  FingerSetup s(2);
+  const model::FingerGeometry& g = s.design.geometry;
+  CircleContact contact(g, s.mesh, 1.5, 100.0);
+  contact.set_friction(0.5);
+  const double radius = 40.0;
+  const Eigen::Vector2d centre =
+      g.contact_point_mm(g.contact_s_mm(13) + 2.0) - (1.5 + radius - 0.5) * g.contact_inward_normal;
+  contact.set_circle(centre, centre, radius);
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(s.frame.dof_count);
+  const FrictionCommit anchored = contact.commit(q);
+  ASSERT_GT(anchored.new_anchors, 0);
+  contact.set_friction(0.0);
+  const FrictionCommit forgot = contact.commit(q);
+  EXPECT_TRUE(forgot.changed);
+  EXPECT_EQ(forgot.anchored, 0);
+  // Turned on again, the samples start afresh: new anchors, none slid.
+  contact.set_friction(0.5);
+  contact.set_circle(centre, centre + 0.001 * g.contact_tangent, radius);
+  EXPECT_NEAR(contact.evaluate(q).friction_force_n, 0.0, 1e-12);
+  const FrictionCommit again = contact.commit(q);
+  EXPECT_GT(again.new_anchors, 0);
+  EXPECT_EQ(again.anchored, 0);
+  EXPECT_FALSE(contact.commit(q).changed);
+}
+
 // The friction term's tangent against central differences of its residual,
 // with the shared checker: in stick (gaps within the regularisation) and in
 // slip (gaps far beyond it), at rest and in a deformed state, with the rigid
@@ -174,8 +203,8 @@ TEST(CircleContact, FrictionTangentMatchesDifferencesInStickAndSlip) {
   const model::FingerGeometry& g = s.design.geometry;
   const double k = 2000.0;
   const double radius = 45.0;
-  const Eigen::Vector2d centre =
-      g.contact_point_mm(g.contact_s_mm(13) + 2.0) - (1.5 + radius - 0.02) * g.contact_inward_normal;
+  const Eigen::Vector2d centre = g.contact_point_mm(g.contact_s_mm(13) + 2.0) -
+                                 (1.5 + radius - 0.02) * g.contact_inward_normal;
   std::mt19937 rng(5);
   std::normal_distribution<double> noise(0.0, 1.0);
   Eigen::VectorXd deformed = Eigen::VectorXd::Zero(s.frame.dof_count);
@@ -187,8 +216,8 @@ TEST(CircleContact, FrictionTangentMatchesDifferencesInStickAndSlip) {
     bool slip;
   };
   for (const Case& c : {Case{"stick", 4e-4, false}, Case{"slip", 0.05, true}}) {
-    for (const Eigen::VectorXd& q : {Eigen::VectorXd(Eigen::VectorXd::Zero(s.frame.dof_count)),
-                                     deformed}) {
+    for (const Eigen::VectorXd& q :
+         {Eigen::VectorXd(Eigen::VectorXd::Zero(s.frame.dof_count)), deformed}) {
       SCOPED_TRACE(c.name);
       CircleContact contact(g, s.mesh, 1.5, k);
       contact.set_friction(0.5);
@@ -312,11 +341,12 @@ TEST(CircleContact, ALargeFrictionSticksAndASmallOneSlides) {
     }
     ASSERT_GE(last.force_n, 5.0);
     const double first_s = grasp.s.design.geometry.contact_s_mm(13);
-    std::printf("[ stick ] mu %g: %d ticks in contact to %.2f N (s %.2f mm, first %.2f mm); "
-                "slipped share of the normal force %.3f; largest slip %.3g mm, gap %.3g mm "
-                "(stick limit %.3g mm)\n",
-                mu, ticks, last.force_n, last.position_s_mm, first_s, slipped_share_sum / ticks,
-                slip_max, gap_max, grasp.contact.stick_gap_limit_mm());
+    std::printf(
+        "[ stick ] mu %g: %d ticks in contact to %.2f N (s %.2f mm, first %.2f mm); "
+        "slipped share of the normal force %.3f; largest slip %.3g mm, gap %.3g mm "
+        "(stick limit %.3g mm)\n",
+        mu, ticks, last.force_n, last.position_s_mm, first_s, slipped_share_sum / ticks, slip_max,
+        gap_max, grasp.contact.stick_gap_limit_mm());
     if (mu > 100.0) {
       EXPECT_EQ(slip_max, 0.0);
       EXPECT_LE(gap_max, grasp.contact.stick_gap_limit_mm());
@@ -340,13 +370,13 @@ TEST(CircleContact, FrictionalContactRopeAndClampsAreInEquilibrium) {
   while (c.force_n < 3.0) c = grasp.tick(5e-4).first;
   // One more tick, checked before commit() touches the anchors.
   const double next = grasp.angle + 5e-4;
-  grasp.contact.set_circle(grasp.centre(grasp.angle), grasp.centre(next), grasp.radius,
-                           grasp.angle, next);
+  grasp.contact.set_circle(grasp.centre(grasp.angle), grasp.centre(next), grasp.radius, grasp.angle,
+                           next);
   NewtonOptions o;
   o.force_tolerance_n = 1e-9;
   o.displacement_tolerance_mm = 1e-9;
-  const NewtonReport r = solve_static(grasp.s.frame, grasp.data, grasp.zero, 1, o,
-                                      {&grasp.rope, &grasp.contact});
+  const NewtonReport r =
+      solve_static(grasp.s.frame, grasp.data, grasp.zero, 1, o, {&grasp.rope, &grasp.contact});
   ASSERT_TRUE(r.converged) << r.reason;
   const Eigen::VectorXd& q = grasp.data.q;
   c = grasp.contact.evaluate(q);
@@ -374,15 +404,17 @@ TEST(CircleContact, FrictionalContactRopeAndClampsAreInEquilibrium) {
   EXPECT_NEAR((contact.head<2>() - c.force_on_finger_n).norm(), 0.0, 1e-12 * c.force_n);
   Eigen::Vector3d clamps = Eigen::Vector3d::Zero();
   for (int node : grasp.s.mesh.clamped_nodes) {
-    const Eigen::Vector2d x = grasp.s.mesh.nodes_mm[static_cast<size_t>(node)] + q.segment<2>(3 * node);
+    const Eigen::Vector2d x =
+        grasp.s.mesh.nodes_mm[static_cast<size_t>(node)] + q.segment<2>(3 * node);
     const Eigen::Vector3d rf = grasp.data.reactions.segment<3>(3 * node);
     clamps.head<2>() += rf.head<2>();
     clamps(2) += x.x() * rf.y() - x.y() * rf.x() + rf(2);
   }
   const Eigen::Vector3d sum = clamps + contact + rope;
-  std::printf("[ equilibrium ] contact %.4f N (friction %.4f N), rope %.4f N: |sum F| %.2e N, "
-              "sum M %.2e N mm\n",
-              c.force_n, c.friction_force_n, rope.head<2>().norm(), sum.head<2>().norm(), sum(2));
+  std::printf(
+      "[ equilibrium ] contact %.4f N (friction %.4f N), rope %.4f N: |sum F| %.2e N, "
+      "sum M %.2e N mm\n",
+      c.force_n, c.friction_force_n, rope.head<2>().norm(), sum.head<2>().norm(), sum(2));
   EXPECT_LT(sum.head<2>().norm(), 1e-7 * c.force_n);
   EXPECT_LT(std::abs(sum(2)), 1e-7 * std::abs(contact(2)) + 1e-6);
 }

@@ -162,7 +162,9 @@ TEST(GripperTwin, SolverThreadsGiveTheSameGraspBitForBit) {
   GraspCase soft = rigid;
   soft.friction_coefficient = 0.0;
   soft.object_stiffness_n_per_mm = 5.0;
-  for (const GraspCase& g : {rigid, soft}) {
+  GraspCase soft_friction = soft;  // the give settled along a held direction
+  soft_friction.friction_coefficient = 0.5;
+  for (const GraspCase& g : {rigid, soft, soft_friction}) {
     const GraspRun one = simulate_grasp(c, g, 1);
     for (int threads : {2, 3}) {
       const GraspRun many = simulate_grasp(c, g, threads);
@@ -339,8 +341,10 @@ TEST(GripperTwin, ACompliantObjectWithFrictionSettlesItsGive) {
     for (const FingerSample& f : s.fingers) {
       if (!f.in_contact) continue;
       ++in_contact;
-      // The spring takes the whole force, friction included.
-      ASSERT_NEAR(f.object_give_mm, f.true_force_n / 5.0, 1e-5 * std::max(1.0, f.true_force_n));
+      // The spring takes the whole force, friction included, to the
+      // settle's own test |δ − F/k|·k ≤ 10⁻⁵·max(1, F).
+      ASSERT_NEAR(f.object_give_mm, f.true_force_n / 5.0,
+                  1e-5 * std::max(1.0, f.true_force_n) / 5.0);
     }
   }
   EXPECT_GT(in_contact, 1000);

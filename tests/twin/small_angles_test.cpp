@@ -62,6 +62,20 @@ TEST(SmallAngles, VectorAngleOfAnyLengthAgreesWithAtan2ToAFewUlp) {
     }
   }
   EXPECT_LE(worst, 4.0) << "worst error in ulp";
+  // As the element calls it: dot and cross with a rest chord d0, and the
+  // length as the product of the two chords' lengths.
+  double worst_element = 0.0;
+  const Eigen::Vector2d d0(3.1, -1.7);
+  for (int k = -20000; k <= 20000; ++k) {
+    const double angle = 0.45 * k / 20000.0;
+    const Eigen::Vector2d d = 1.03 * rotated(d0, angle);
+    const double want = std::atan2(d0.x() * d.y() - d0.y() * d.x(), d0.dot(d));
+    const double got =
+        vector_angle(d0.dot(d), d0.x() * d.y() - d0.y() * d.x(), d0.norm() * d.norm());
+    worst_element =
+        std::max(worst_element, std::fabs(got - want) / (kUlp * std::max(std::fabs(want), 1e-300)));
+  }
+  EXPECT_LE(worst_element, 8.0) << "worst error in ulp, element form";
   EXPECT_EQ(vector_angle(3.0, 0.0, 3.0), 0.0);
   EXPECT_EQ(vector_angle(-2.0, 0.0, 2.0), std::atan2(0.0, -2.0));  // libm's branch
 }
