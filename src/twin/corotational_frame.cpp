@@ -54,8 +54,9 @@ ElementKinematics element_kinematics(const CorotationalReference& ref, const mod
   // relative to the chord, wrapped to [−π, π] so that rotations of any size
   // (chord or node past ±π, several turns) give the same local state.
   // From the dot and cross products with the rest chord d0, of length
-  // l0·l: no normalising on the path. The cross product is d0 × du (d0 × d0
-  // = 0): exactly 0 at rest even where the compiler fuses a multiply-add.
+  // l0·l: no normalising on the path. The cross product is du × d0 (= d ×
+  // d0, as d0 × d0 = 0): exactly 0 at rest even where the compiler fuses a
+  // multiply-add.
   const Eigen::Vector2d& d0 = ref.chord_mm;
   const double beta0_minus_beta = vector_angle(
       d0.x() * d.x() + d0.y() * d.y(), d0.y() * du.x() - d0.x() * du.y(), ref.length_mm * k.l);
@@ -248,7 +249,8 @@ SparseLdlt::Symbolic symbolic_factorization(int n_cols, const int* ap, const int
 
 // 3×3 column-major kernels of the block LDLᵀ, written out: Eigen's fixed
 // 3×3 products (Map<Matrix3d>) on SSE2 packets spilled to the stack (perf
-// annotate); written out they run the factorisation about 20 % faster.
+// annotate); written out, the node-14 grasp took 40.3 ms against 43.2 ms
+// (docs/twin.md "Cost").
 // out −= a b
 inline void subtract_product(double* out, const double* a, const double* b) {
   for (int c = 0; c < 3; ++c) {

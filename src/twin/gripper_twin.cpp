@@ -520,10 +520,10 @@ Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centr
     // spring and the contact agree as well as the equilibrium itself holds.
     if (std::fabs(g) * k <= 1e-5 * std::max(1.0, force)) {
       f.last_give_step_mm = f.give_mm - f.give_previous_mm;
-      // Along a held direction, the secant of the last two iterates is the
-      // stiffness the next tick starts from (within what a finger can be:
+      // Along a held direction, the secant of the last two iterates (both
+      // along it) is the stiffness the next tick starts from (within what a finger can be:
       // a stuck anchor's stiffness, thousands of N/mm, would stall it).
-      if (held && last_give >= 0.0 && std::fabs(f.give_mm - last_give) > 1e-6) {
+      if (it > free_direction_iterations && std::fabs(f.give_mm - last_give) > 1e-6) {
         const double s = -(force - last_force) / (f.give_mm - last_give);
         if (s > 1e-3 && s < 1e3) f.give_slope_n_per_mm = s;
       }

@@ -62,8 +62,9 @@ TEST(SmallAngles, VectorAngleOfAnyLengthAgreesWithAtan2ToAFewUlp) {
     }
   }
   EXPECT_LE(worst, 4.0) << "worst error in ulp";
-  // As the element calls it: dot and cross with a rest chord d0, and the
-  // length as the product of the two chords' lengths.
+  // In the element's form: dot and cross with a rest chord d0, and the
+  // length as the product of the two chords' lengths (the element takes
+  // the cross product as du × d0, the angle from d to d0).
   double worst_element = 0.0;
   const Eigen::Vector2d d0(3.1, -1.7);
   for (int k = -20000; k <= 20000; ++k) {

@@ -83,9 +83,10 @@ CorotationalLocalState corotational_local_state(const model::MeshElement& e,
 // analysis stores every row pattern of L, so factorize() walks fixed index
 // lists. A pattern made of whole 3×3 blocks on (3I..3I+2, 3K..3K+2) (a node's
 // three DOFs together, as the model numbers them) is factorised by blocks:
-// A = L D Lᵀ with L unit block-lower and D block-diagonal, each 3×3 pivot
-// block by its own scalar LDLᵀ, which is the scalar LDLᵀ in the same order
-// done with 3×3 operations; any other pattern entry by entry. No
+// A = L D Lᵀ with L unit block-lower and D block-diagonal (the scalar LDLᵀ
+// in the same order, done with 3×3 operations), each pivot block kept as
+// its inverse: from its adjugate, or from its own LDLᵀ where the
+// determinant would lose digits; any other pattern entry by entry. No
 // pivoting: an indefinite but nonsingular tangent factorises, and the number
 // of negative pivots is its number of negative eigenvalues (Sylvester).
 class SparseLdlt {
