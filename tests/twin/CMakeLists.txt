@@ -21,3 +21,12 @@ ropegrip_test(force_terms_test SOURCES force_terms_test.cpp DEPS ${gripper_deps}
 target_include_directories(force_terms_test PRIVATE ${support})
 ropegrip_test(gripper_twin_test SOURCES gripper_twin_test.cpp DEPS ${gripper_deps})
 ropegrip_test(calculix_nonlinear_test SOURCES calculix_nonlinear_test.cpp DEPS ropegrip_twin_gripper nlohmann_json::nlohmann_json)
+
+# A thread that cannot start: pthread_create interposed in the test binary
+# (the sanitizers own pthread_create, as they own malloc above).
+if(NOT ROPEGRIP_SANITIZE)
+  ropegrip_test(thread_start_test
+    SOURCES thread_start_test.cpp ${support}/thread_start_fault.cpp DEPS ${gripper_deps})
+  target_include_directories(thread_start_test PRIVATE ${support})
+  target_link_libraries(thread_start_test PRIVATE ${CMAKE_DL_LIBS})
+endif()
