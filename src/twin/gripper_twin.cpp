@@ -503,6 +503,8 @@ Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centr
   bool has_below = false, has_above = false;
   int same_side = 0;    // Illinois: iterates in a row on one side (sign, count)
   double expand = 1.0;  // the step's growth while nothing brackets the root
+  // −dF/dδ between the last iterate and this one.
+  const auto secant = [&](double force) { return -(force - last_force) / (f.give_mm - last_give); };
   for (int it = 0; it < kMaxIterations; ++it) {
     const ContactResult r = f.contact.evaluate(f.data.q);
     const double force = r.in_contact ? r.force_n : 0.0;
@@ -511,7 +513,7 @@ Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centr
       last_dir = f.give_dir;
       if (force > 0.0) f.give_dir = -r.force_on_finger_n / r.force_n;
       if (last_give >= 0.0 && std::fabs(f.give_mm - last_give) > 1e-6) {
-        const double s = -(force - last_force) / (f.give_mm - last_give);
+        const double s = secant(force);
         if (s > 1e-6 && std::isfinite(s)) f.give_slope_n_per_mm = s;
       }
     }
@@ -524,7 +526,7 @@ Eigen::Vector2d GripperTwin::settle_give(Finger& f, const Eigen::Vector2d& centr
       // along it) is the stiffness the next tick starts from (within what a finger can be:
       // a stuck anchor's stiffness, thousands of N/mm, would stall it).
       if (it > free_direction_iterations && std::fabs(f.give_mm - last_give) > 1e-6) {
-        const double s = -(force - last_force) / (f.give_mm - last_give);
+        const double s = secant(force);
         if (s > 1e-3 && s < 1e3) f.give_slope_n_per_mm = s;
       }
       return at;

@@ -131,14 +131,20 @@ TEST(CircleContact, ForceAndTangentOfAPenetratingCircle) {
   expect_tangent_matches(s.frame, contact, q, 1e-4);
 }
 
+// A circle of the radius pressed 0.5 mm into the flank's surface (half its
+// 1.5 mm thickness off the axis) 2 mm past node 13.
+Eigen::Vector2d pressing_circle_centre(const model::FingerGeometry& g, double radius) {
+  return g.contact_point_mm(g.contact_s_mm(13) + 2.0) -
+         (1.5 + radius - 0.5) * g.contact_inward_normal;
+}
+
 TEST(CircleContact, FrictionHoldsTheFingerUntilTheCone) {
   FingerSetup s(2);
   const model::FingerGeometry& g = s.design.geometry;
   CircleContact contact(g, s.mesh, 1.5, 100.0);
   contact.set_friction(0.5);
   const double radius = 40.0;
-  const Eigen::Vector2d centre =
-      g.contact_point_mm(g.contact_s_mm(13) + 2.0) - (1.5 + radius - 0.5) * g.contact_inward_normal;
+  const Eigen::Vector2d centre = pressing_circle_centre(g, radius);
   contact.set_circle(centre, centre, radius);
   const Eigen::VectorXd q = Eigen::VectorXd::Zero(s.frame.dof_count);
   contact.commit(q);  // the samples inside start sticking
@@ -172,8 +178,7 @@ TEST(CircleContact, ACommitAfterFrictionIsTurnedOffForgetsTheAnchors) {
   CircleContact contact(g, s.mesh, 1.5, 100.0);
   contact.set_friction(0.5);
   const double radius = 40.0;
-  const Eigen::Vector2d centre =
-      g.contact_point_mm(g.contact_s_mm(13) + 2.0) - (1.5 + radius - 0.5) * g.contact_inward_normal;
+  const Eigen::Vector2d centre = pressing_circle_centre(g, radius);
   contact.set_circle(centre, centre, radius);
   const Eigen::VectorXd q = Eigen::VectorXd::Zero(s.frame.dof_count);
   const FrictionCommit anchored = contact.commit(q);
