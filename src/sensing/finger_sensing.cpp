@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <limits>
 
+#include "ropegrip/sensing/fixed_point.hpp"
+
 namespace ropegrip::sensing {
 namespace {
 
@@ -33,7 +35,7 @@ float lerp(float a, float b, float t) {
 }
 
 // Signed difference of two wrapped ADC codes, in (−modulus/2, modulus/2].
-float code_difference(std::uint16_t code, std::uint16_t reference, std::uint16_t modulus) {
+std::int32_t code_difference(std::uint16_t code, std::uint16_t reference, std::uint16_t modulus) {
   // A code at or beyond the modulus (a 16-bit word from a 12-bit ADC) is the
   // same angle as its remainder.
   std::int32_t d =
@@ -41,7 +43,7 @@ float code_difference(std::uint16_t code, std::uint16_t reference, std::uint16_t
   const std::int32_t m = modulus;
   if (d > m / 2) d -= m;
   if (d <= -m / 2) d += m;
-  return static_cast<float>(d);
+  return d;
 }
 
 // The level search and the quadratic's weights at signal level m depend on
@@ -234,46 +236,80 @@ const char* to_string(GraspMoment moment) {
   return "unknown";
 }
 
-float finger_angle_for_travel(const SensingTables& t, float travel_mm) {
-  // Quadratic through the three nearest points: a straight chord's error
-  // (~h²ψ''/8) would be a visible fraction of the small turns between the
-  // first rope levels, which locate the contact (docs/sensing.md §4).
-  const int last = t.linkage_points - 1;
-  const float k = clampf(travel_mm / t.linkage_travel_step_mm, 0.0f, static_cast<float>(last));
-  int i = static_cast<int>(k + 0.5f);
-  if (i < 1) i = 1;
-  if (i > last - 1) i = last - 1;
-  const float u = k - static_cast<float>(i);
-  const float a = t.finger_angle_rad[i - 1], b = t.finger_angle_rad[i],
-              c = t.finger_angle_rad[i + 1];
-  return b + 0.5f * u * (c - a) + 0.5f * u * u * (c - 2.0f * b + a);
-}
-
 void DriveTracker::reset() {
   *this = DriveTracker{};
 }
 
-float DriveTracker::update(const SensingTables& t, std::int32_t microsteps) {
-  // The division once per tables, not once a tick (soft float on the M3);
-  // reset() forgets it (tables replaced in place).
-  if (scale_for_ != &t) {
-    scale_for_ = &t;
-    mm_per_microstep_ = 1.0f / t.microsteps_per_mm;
+void DriveTracker::prepare(const SensingTables& t) {
+  // Once per tables (reset() forgets them: tables replaced in place). The
+  // products here are float, the tick's work integers.
+  // Tables that fail check_tables give meaningless angles here but no
+  // undefined conversion: every float is range-checked before it becomes
+  // an integer.
+  scale_for_ = &t;
+  const float per_mm = t.microsteps_per_mm * 256.0f;
+  // At most 2.6·10⁹ (10 mm at 10⁶ microsteps a mm): within 32 bits unsigned
+  // (a float's conversion to 64 bits would bring in the double routines).
+  const float backlash = t.backlash_mm * per_mm + 0.5f;
+  backlash_ = backlash >= 0.0f && backlash < 4.2e9f ? static_cast<std::uint32_t>(backlash) : 0u;
+  // index = travel · 65536 / step, as a multiplier of 23–24 bits and a
+  // shift: the travel (at most 2^39 in 1/256 microstep) times it stays
+  // within 64 bits.
+  const float step = t.linkage_travel_step_mm * per_mm;  // 1/256 microstep
+  int shift = 0;
+  float multiplier = 65536.0f / step;
+  if (!(multiplier > 0.0f && multiplier < 1e30f)) multiplier = 0.0f;  // no step: angle 0
+  while (multiplier > 0.0f && multiplier < 8388608.0f && shift < 62) {
+    multiplier *= 2.0f;
+    ++shift;
   }
-  const float travel = static_cast<float>(microsteps) * mm_per_microstep_;
+  while (multiplier >= 16777216.0f && shift > 0) {  // a step below 1/256 microstep
+    multiplier *= 0.5f;
+    --shift;
+  }
+  index_multiplier_ = multiplier < 16777216.0f ? static_cast<std::int32_t>(multiplier + 0.5f) : 0;
+  index_shift_ = shift;
+  for (int k = 0; k < kMaxLinkagePoints; ++k)
+    angle_table_[k] =
+        k < t.linkage_points ? fixed::to_fixed(t.finger_angle_rad[k], kAngleShift) : 0;
+}
+
+float DriveTracker::update(const SensingTables& t, std::int32_t microsteps) {
+  if (scale_for_ != &t) prepare(t);
+  const std::int64_t travel = static_cast<std::int64_t>(microsteps) * 256;
   if (!started_) {
     // As after an opening move: the links sit where the sleeve is, with the
     // whole play to take up before closing moves them (the twin's Backlash).
     started_ = true;
-    link_travel_mm_ = travel;
+    link_travel_ = travel;
     last_microsteps_ = microsteps;
   }
   moving_ = microsteps != last_microsteps_;
   has_moved_ = has_moved_ || moving_;
   last_microsteps_ = microsteps;
-  if (travel > link_travel_mm_ + t.backlash_mm) link_travel_mm_ = travel - t.backlash_mm;
-  if (travel < link_travel_mm_) link_travel_mm_ = travel;
-  angle_rad_ = finger_angle_for_travel(t, link_travel_mm_);
+  if (travel > link_travel_ + backlash_) link_travel_ = travel - backlash_;
+  if (travel < link_travel_) link_travel_ = travel;
+  // Quadratic through the three nearest points: a straight chord's error
+  // (~h²ψ''/8) would be a visible fraction of the small turns between the
+  // first rope levels, which locate the contact (docs/sensing.md §4).
+  if (t.linkage_points < 3 ||
+      t.linkage_points > kMaxLinkagePoints) {  // tables check_tables refuses
+    angle_units_ = 0;
+    angle_rad_ = 0.0f;
+    return angle_rad_;
+  }
+  const std::int32_t last = t.linkage_points - 1;
+  const std::int64_t travel_clamped = link_travel_ > 0 ? link_travel_ : 0;
+  std::int64_t k = (travel_clamped * index_multiplier_) >> index_shift_;  // 1/65536 point
+  if (k > static_cast<std::int64_t>(last) << 16) k = static_cast<std::int64_t>(last) << 16;
+  std::int32_t i = static_cast<std::int32_t>((k + 32768) >> 16);
+  if (i < 1) i = 1;
+  if (i > last - 1) i = last - 1;
+  const std::int64_t u = k - (static_cast<std::int64_t>(i) << 16);  // |u| <= 1.5 · 2^16
+  const std::int64_t a = angle_table_[i - 1], b = angle_table_[i], c = angle_table_[i + 1];
+  angle_units_ = static_cast<std::int32_t>(b + ((u * (c - a)) >> 17) +
+                                           ((((u * u) >> 16) * (c - 2 * b + a)) >> 17));
+  angle_rad_ = fixed::scaled_to_float<kAngleShift>(angle_units_);
   return angle_rad_;
 }
 
@@ -281,16 +317,18 @@ void FingerSensing::reset() {
   *this = FingerSensing{};
 }
 
-void FingerSensing::start_contact(const SensingTables& t, float angle, std::uint32_t time_us) {
+void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_units,
+                                  std::uint32_t time_us) {
   out_.contact = true;
   out_.moment = GraspMoment::kContact;
   out_.contact_time_us = time_us;
   out_.complete_time_us = 0;
-  contact_angle_ = angle;
+  contact_angle_units_ = angle_units;
   wide_ = LineSmoother{};
   narrow_ = LineSmoother{};
-  smoothed_ = slope_ = narrow_slope_ = 0.0f;
-  last_angle_ = angle;
+  smoothed_line_ = 0;
+  smoothed_ = 0.0f;
+  last_turn_ = 0.0f;
   last_smoothed_ = 0.0f;
   levels_seen_ = 0;
   fitted_ = false;
@@ -316,81 +354,128 @@ void FingerSensing::start_contact(const SensingTables& t, float angle, std::uint
   fit_pending_ = false;
 }
 
-void LineSmoother::add(float x, float y, float window_readings) {
-  weight = weight * (1.0f - 1.0f / window_readings) + 1.0f;
-  const float a = 1.0f / weight;
-  const float dx = x - mean_x;
-  const float dy = y - mean_y;
-  mean_x += a * dx;
-  mean_y += a * dy;
-  cxx = (1.0f - a) * (cxx + a * dx * dx);
-  cxy = (1.0f - a) * (cxy + a * dx * dy);
-}
-
 namespace {
 
-// LineSmoother::add with its decay 1 − 1/window precomputed (the same value).
-void add_reading(LineSmoother& l, float x, float y, float decay) {
-  l.weight = l.weight * decay + 1.0f;
-  const float a = 1.0f / l.weight;
-  const float dx = x - l.mean_x;
-  const float dy = y - l.mean_y;
-  l.mean_x += a * dx;
-  l.mean_y += a * dy;
-  l.cxx = (1.0f - a) * (l.cxx + a * dx * dx);
-  l.cxy = (1.0f - a) * (l.cxy + a * dx * dy);
-}
+// The slope's regulariser: 10⁻¹² rad² of spread in x (the float line's
+// before it), in x units² (2^-60 rad²).
+constexpr std::uint64_t kLineSpreadFloor = 1152922;
+constexpr std::int32_t kLineSlopeMax = INT32_MAX;  // slope 2 (2^-14 count per 2^-30 rad)
 
-// LineSmoother::at with its slope already known.
-float line_at(const LineSmoother& l, float slope, float x) {
-  return l.mean_y + slope * (x - l.mean_x);
+// A line's reading stays within the y range, ±2^30 (±65536 counts).
+constexpr std::int32_t kLineYLimit = 1 << 30;
+
+std::int32_t clamp_line_y(std::int64_t v) {
+  return v > kLineYLimit ? kLineYLimit
+                         : (v < -kLineYLimit ? -kLineYLimit : static_cast<std::int32_t>(v));
 }
 
 }  // namespace
 
-void FingerSensing::smooth(const SensingTables& t, const Derived& d, float angle, float counts) {
+void LineSmoother::add(std::int32_t x, std::int32_t y, std::uint32_t decay_q30) {
+  // weight ← weight · decay + 1 and the gain a = 1/weight, as the float line
+  // had them; the gain by the hardware's 32-bit division (2^32 / weight_q8
+  // in Q24, exactly 1 for the first reading). Every statistic below takes
+  // the same gain, so the line is an exact weighted fit for weights within
+  // 0.2 % of the exponential ones (the weight's rounding in Q8).
+  constexpr std::uint32_t kOne = 1u << 24;
+  weight_q8 = static_cast<std::uint32_t>(
+                  (static_cast<std::uint64_t>(weight_q8) * decay_q30 + (1u << 29)) >> 30) +
+              256u;
+  gain_q24 = weight_q8 == 256u ? kOne : 0xFFFFFFFFu / weight_q8;
+  const std::uint32_t a = gain_q24;
+  const std::int32_t dx = x - mean_x;  // |x|, |mean_x| < 2^30
+  const std::int32_t dy = y - mean_y;
+  // a · dx and a · dy, rounded (a floor would bias the means by half a unit
+  // a reading); |tx| <= |dx|.
+  const auto tx = static_cast<std::int32_t>((static_cast<std::int64_t>(a) * dx + (1 << 23)) >> 24);
+  mean_x += tx;
+  mean_y += static_cast<std::int32_t>((static_cast<std::int64_t>(a) * dy + (1 << 23)) >> 24);
+  // cxx ← (1 − a)(cxx + a·dx²), cxy ← (1 − a)(cxy + a·dx·dy): within 2^63.
+  cxx = fixed::multiply_fraction<24>(
+      cxx + static_cast<std::uint64_t>(static_cast<std::int64_t>(tx) * dx), kOne - a);
+  cxy = fixed::multiply_fraction<24>(cxy + static_cast<std::int64_t>(tx) * dy, kOne - a);
+  // slope = cxy / (cxx + floor), both scaled down to a 32-bit divisor.
+  const std::uint64_t den = cxx + kLineSpreadFloor;
+  const int shift =
+      den >> 32 != 0 ? 32 - fixed::leading_zeros(static_cast<std::uint32_t>(den >> 32)) : 0;
+  const auto d = static_cast<std::uint32_t>(den >> shift);
+  const std::uint64_t num =
+      (cxy < 0 ? 0 - static_cast<std::uint64_t>(cxy) : static_cast<std::uint64_t>(cxy)) >> shift;
+  std::int32_t slope = kLineSlopeMax;
+  if (num < 2 * static_cast<std::uint64_t>(d))
+    slope = static_cast<std::int32_t>(fixed::divide_u64_by_u32(num << 30, d));
+  slope_q30 = cxy < 0 ? -slope : slope;
+}
+
+std::int32_t LineSmoother::at(std::int32_t x) const {
+  const std::int64_t r = static_cast<std::int64_t>(x) - mean_x;
+  return clamp_line_y(mean_y + ((static_cast<std::int64_t>(slope_q30) * r) >> 30));
+}
+
+float LineSmoother::weight() const {
+  return fixed::scaled_to_float<8>(static_cast<std::int32_t>(weight_q8));
+}
+
+float LineSmoother::cxx_rad2() const {
+  return static_cast<float>(cxx) * (1.0f / 1152921504606846976.0f);  // 2^-60
+}
+
+float LineSmoother::slope_counts_per_rad() const {
+  // y units per x unit = 2^-14 count per 2^-30 rad; Q30.
+  return fixed::scaled_to_float<14>(slope_q30);
+}
+
+namespace {
+
+// Line units: x in 2^-30 rad, y in 2^-14 count.
+constexpr int kLineXShift = 30 - kAngleShift;                 // angle units → x units
+constexpr int kLineYShift = 14 - 8;                           // 1/256 count → y units
+constexpr std::int32_t kLineXLimit = (1 << kAngleShift) - 1;  // ±1 rad since contact
+
+// (4·narrow − wide) / 3 without leaving 32 bits (both within ±2^30):
+// narrow + (narrow − wide) / 3.
+std::int32_t richardson(std::int32_t narrow, std::int32_t wide) {
+  return narrow + (narrow - wide) / 3;
+}
+
+}  // namespace
+
+void FingerSensing::smooth(const Derived& d, std::int32_t x, std::int32_t y) {
   // A line read at its newest end misses a curved signal by −y''·(W·Δx)²
   // (W readings of Δx each; docs/sensing.md §1): enough to move the level
   // crossings that locate the contact. Two windows, W and W/2, cancel that
   // term (Richardson): y ≈ (4·ŷ(W/2) − ŷ(W)) / 3.
-  const float x = angle - contact_angle_;
-  const float y = static_cast<float>(t.rope_sign) * counts;
   // Glitch gate: a reading far off the line's prediction is held back for up
   // to three readings in a row (a spike), accepted after that (a real step).
   // Unchecked, one spike would latch a false level crossing for the grasp.
-  // The lines' slopes are those kept from their last reading.
-  if (wide_.weight >= 4.0f) {
-    const float predicted =
-        (4.0f * line_at(narrow_, narrow_slope_, x) - line_at(wide_, slope_, x)) * (1.0f / 3.0f);
-    if (std::fabs(y - predicted) > d.gate_counts && outliers_ < 3) {
+  if (wide_.readable()) {
+    const std::int64_t off = static_cast<std::int64_t>(y) - richardson(narrow_.at(x), wide_.at(x));
+    if ((off > d.gate_line || off < -d.gate_line) && outliers_ < 3) {
       ++outliers_;
       return;
     }
   }
   outliers_ = 0;
-  add_reading(wide_, x, y, d.wide_decay);
-  add_reading(narrow_, x, y, d.narrow_decay);
-  slope_ = wide_.slope();
-  narrow_slope_ = narrow_.slope();
-  smoothed_ =
-      (4.0f * line_at(narrow_, narrow_slope_, x) - line_at(wide_, slope_, x)) * (1.0f / 3.0f);
+  wide_.add(x, y, d.wide_decay_q30);
+  narrow_.add(x, y, d.narrow_decay_q30);
+  smoothed_line_ = richardson(narrow_.at(x), wide_.at(x));
 }
 
-void FingerSensing::record_levels(const SensingTables& t, float angle) {
+void FingerSensing::record_levels(const SensingTables& t, float turn) {
   bool crossed = false;
   // A line through fewer readings is mostly noise: no crossings from it.
-  while (wide_.weight >= 4.0f && levels_seen_ < t.level_count &&
+  while (wide_.readable() && levels_seen_ < t.level_count &&
          smoothed_ >= t.level_counts[levels_seen_]) {
     const float level = t.level_counts[levels_seen_];
-    float a = angle;
+    float a = turn;
     if (smoothed_ > last_smoothed_) {
       const float u = clampf((level - last_smoothed_) / (smoothed_ - last_smoothed_), 0.0f, 1.0f);
-      a = lerp(last_angle_, angle, u);
+      a = lerp(last_turn_, turn, u);
     }
     level_angle_[levels_seen_++] = a;
     crossed = true;
   }
-  last_angle_ = angle;
+  last_turn_ = turn;
   last_smoothed_ = smoothed_;
   // The fit itself runs in update(), when this finger may (GripperSensing
   // lets one finger an update run a fit).
@@ -685,7 +770,8 @@ bool FingerSensing::fit_location(const SensingTables& t) {
   // Expected scatter of a level's angle: the smoothed signal's noise over
   // the slope; the fit's own residual if that is larger.
   const float sigma_counts = t.noise_counts * std::sqrt(2.0f / t.smoothing_readings) + 0.05f;
-  const float slope = std::fabs(slope_) > 1.0f ? std::fabs(slope_) : 1.0f;
+  const float wide_slope = std::fabs(wide_.slope_counts_per_rad());
+  const float slope = wide_slope > 1.0f ? wide_slope : 1.0f;
   const float sigma_level = sigma_counts / slope;
   const float dof = n > 2 ? static_cast<float>(n - 2) : 1.0f;
   const float residual = std::sqrt((best_sse > 0.0f ? best_sse : 0.0f) / dof);
@@ -781,14 +867,16 @@ bool FingerSensing::onset_window(const SensingTables& t, OnsetWindow* window) co
   // in the window if its turn is within twice that (and 3 % for the model)
   // of the slope's turn. A line through fewer readings is mostly noise (as
   // for the levels): no window.
-  if (wide_.weight < 4.0f || !(slope_ > 0.0f) || !(wide_.cxx > 0.0f)) return false;
+  const float slope = wide_.slope_counts_per_rad();
+  const float cxx = wide_.cxx_rad2();
+  if (!wide_.readable() || !(slope > 0.0f) || !(cxx > 0.0f)) return false;
   // The segment of the tables the signal is on: onset to level 0, or level 0 to 1.
   const bool second = smoothed_ >= t.level_counts[0] && t.level_count >= 2;
   const float rise = second ? t.level_counts[1] - t.level_counts[0] : t.level_counts[0];
-  const float turn = rise / (slope_ * kRotationScale);  // rotation units
+  const float turn = rise / (slope * kRotationScale);  // rotation units
   window->second = second;
-  const float sigma_slope = t.noise_counts / std::sqrt(wide_.weight * wide_.cxx);
-  const float half = turn * (2.0f * sigma_slope / slope_ + 0.03f);
+  const float sigma_slope = t.noise_counts / std::sqrt(wide_.weight() * cxx);
+  const float half = turn * (2.0f * sigma_slope / slope + 0.03f);
   if (!(half < 65536.0f)) return false;  // wider than any table: no information yet
   // Whole units, so that the columns are tested in integers (no float on
   // the MCU per column); every table turn is within ±32768 units.
@@ -947,9 +1035,15 @@ void FingerSensing::estimate_model(const SensingTables& t) {
 }
 
 void FingerSensing::Derived::prepare(const SensingTables& t) {
-  wide_decay = 1.0f - 1.0f / t.smoothing_readings;
-  narrow_decay = 1.0f - 1.0f / (0.5f * t.smoothing_readings);
+  wide_decay_q30 =
+      static_cast<std::uint32_t>(fixed::to_fixed(1.0f - 1.0f / t.smoothing_readings, 30));
+  narrow_decay_q30 =
+      static_cast<std::uint32_t>(fixed::to_fixed(1.0f - 1.0f / (0.5f * t.smoothing_readings), 30));
   gate_counts = 8.0f * t.noise_counts + 6.0f;
+  gate_q8 = fixed::to_fixed(gate_counts, 8);
+  gate_line = fixed::to_fixed(gate_counts, 14);
+  threshold_q8 = fixed::to_fixed(t.detect_threshold_counts, 8);
+  release_line = fixed::to_fixed(0.5f * t.detect_threshold_counts, 14);
   rope_mm_per_count = static_cast<float>(t.rope_sign) / t.counts_per_rope_mm;
   const float spacing = t.node_count > 1 ? (t.nodes[t.node_count - 1].s_mm - t.nodes[0].s_mm) /
                                                static_cast<float>(t.node_count - 1)
@@ -970,7 +1064,7 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
   }
 }
 
-void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, float angle) {
+void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, float turn) {
   // Eq. 7 with the rigid-top reading of Fig. 4: between moments b and c the
   // part of the finger beyond the contact turns about the (held) contact
   // point, so the tip's chord S_bc and the top's turn A_bc give the
@@ -979,7 +1073,6 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, flo
   // linear model; the node whose FD matches its own distance is taken, and
   // F = k_i9 · s_i9 (Eq. 6). Derivation: docs/sensing.md §3.
   ContactEstimate& e = out_.paper;
-  const float turn = angle - contact_angle_;
   const float rope_mm = smoothed_ * d.rope_mm_per_count;
   // The base turns by −turn in the finger frame at moment b: the tip's chord
   // is |R(−turn)·(T₀ + u) − T₀| = |u + T₀ − R(turn)·T₀| = |u + W|, with
@@ -1060,8 +1153,8 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
     has_first_ = true;
     first_code_ = adc_code;
   }
-  float code = code_difference(adc_code, first_code_, t.adc_modulus);
-  const float angle = drive.finger_angle_rad();
+  // The code against the first one, in 1/256 count (the baseline is a mean).
+  std::int32_t code = code_difference(adc_code, first_code_, t.adc_modulus) * 256;
   if (!drive.has_moved()) {
     // Moment a: the baseline is the mean of the readings before the drive
     // moves, and the first of them is the reference the wrapped codes are
@@ -1072,36 +1165,38 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
     // after that (a spike).
     out_.moment = GraspMoment::kInitial;
     if (baseline_n_ < t.baseline_readings) {
-      const bool outlier = baseline_n_ > 0 && std::fabs(code - baseline_) > derived.gate_counts;
+      const std::int32_t off = code - baseline_q8_;
+      const bool outlier = baseline_n_ > 0 && (off > derived.gate_q8 || off < -derived.gate_q8);
       if (outlier && baseline_n_ < kBaselineSettleReadings) {
         first_code_ = adc_code;
-        code = 0.0f;
-        baseline_ = 0.0f;
+        code = 0;
+        baseline_q8_ = 0;
         baseline_n_ = 0;
       }
       if (!outlier || baseline_n_ == 0) {
         ++baseline_n_;
-        baseline_ += (code - baseline_) / static_cast<float>(baseline_n_);
+        baseline_q8_ += (code - baseline_q8_) / static_cast<std::int32_t>(baseline_n_);
       }
     }
-    out_.rope_counts = code - baseline_;
+    out_.rope_counts = fixed::scaled_to_float<8>(code - baseline_q8_);
     return out_;
   }
-  const float counts = code - baseline_;
+  const std::int32_t counts_q8 = code - baseline_q8_;
+  const std::int32_t pressed_q8 = t.rope_sign < 0 ? -counts_q8 : counts_q8;
   if (!out_.contact) {
     out_.moment = GraspMoment::kApproach;
-    out_.rope_counts = counts;
+    out_.rope_counts = fixed::scaled_to_float<8>(counts_q8);
     // Moment b: the rope leaves its free baseline for several readings in a
     // row (one noisy reading or a backlash jolt does not start a contact).
     // Pressing moves the rope one way (rope_sign); a departure the other way
     // is no press, and detecting it would flap against the release below.
-    if (static_cast<float>(t.rope_sign) * counts >= t.detect_threshold_counts) {
+    if (pressed_q8 >= derived.threshold_q8) {
       if (beyond_ == 0) {
-        beyond_angle_ = angle;
+        beyond_angle_units_ = drive.finger_angle_units();
         beyond_time_us_ = time_us;
       }
       if (++beyond_ >= t.detect_consecutive) {
-        start_contact(t, beyond_angle_, beyond_time_us_);
+        start_contact(t, beyond_angle_units_, beyond_time_us_);
         beyond_ = 0;
       } else {
         return out_;
@@ -1111,8 +1206,16 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
       return out_;
     }
   }
-  smooth(t, derived, angle, counts);
-  record_levels(t, angle);
+  // The turn since contact, within ±1 rad (the tables hold turns up to
+  // 0.65 rad), in the line's units.
+  std::int32_t turn_units = drive.finger_angle_units() - contact_angle_units_;
+  turn_units = turn_units > kLineXLimit ? kLineXLimit
+                                        : (turn_units < -kLineXLimit ? -kLineXLimit : turn_units);
+  const std::int32_t x = turn_units * (1 << kLineXShift);
+  smooth(derived, x, pressed_q8 * (1 << kLineYShift));
+  smoothed_ = fixed::scaled_to_float<14>(smoothed_line_);
+  const float turn = fixed::scaled_to_float<30>(x);
+  record_levels(t, turn);
   // At most one fit an update: the location fit a new level asks for, or
   // else one pair of the object fit's sweep (docs/sensing.md §4, §7).
   if (heavy_allowed_ && fit_pending_) {
@@ -1123,8 +1226,8 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
     heavy_used_ = step_object_fit(t, drive.moving());
     heavy_work_ = heavy_used_ ? FitWork::kObjectPair : FitWork::kNone;
   }
-  out_.rope_counts = static_cast<float>(t.rope_sign) * smoothed_;
-  out_.turn_since_contact_rad = angle - contact_angle_;
+  out_.rope_counts = t.rope_sign < 0 ? -smoothed_ : smoothed_;
+  out_.turn_since_contact_rad = turn;
   // Moment c: the drive has held still long enough for the signal to settle.
   still_ = drive.moving() ? 0 : static_cast<std::uint16_t>(still_ < 65535 ? still_ + 1 : still_);
   if (still_ >= t.completion_readings && out_.moment == GraspMoment::kContact) {
@@ -1134,7 +1237,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
     out_.moment = GraspMoment::kContact;
   }
   estimate_model(t);
-  estimate_paper(t, derived, angle);
+  estimate_paper(t, derived, turn);
   if (derived.force_corrected) {
     // This finger's own modulus (a per-finger calibration), both methods.
     const float scale = derived.force_scale[finger_index_];
@@ -1142,7 +1245,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
     out_.paper.force_n *= scale;
   }
   // Release: the smoothed signal is back near the baseline.
-  if (smoothed_ < 0.5f * t.detect_threshold_counts && drive.moving()) {
+  if (smoothed_line_ < derived.release_line && drive.moving()) {
     if (++inside_ >= t.detect_consecutive) {
       out_.contact = false;
       out_.moment = GraspMoment::kApproach;
@@ -1165,6 +1268,13 @@ void GripperSensing::reset() {
   object_turn_ = 0;
   fit_waiting_ = false;
   last_fit_work_ = FitWork::kNone;
+}
+
+void GripperSensing::reset(const SensingTables& tables) {
+  reset();
+  derived_.prepare(tables);
+  derived_for_ = &tables;
+  drive_.prepare(tables);
 }
 
 void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps,

@@ -1,3 +1,4 @@
 ropegrip_test(sensing_tables_test SOURCES sensing_tables_test.cpp
   DEPS ropegrip_sensing ropegrip_sensing_offline)
 ropegrip_test(finger_sensing_test SOURCES finger_sensing_test.cpp DEPS ropegrip_sensing)
+ropegrip_test(fixed_point_test SOURCES fixed_point_test.cpp DEPS ropegrip_sensing)

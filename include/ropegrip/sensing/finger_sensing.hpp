@@ -81,14 +81,23 @@ struct FingerReadout {
   ObjectEstimate object;
 };
 
+// Angles in integers: kAngleUnitsPerRad units a radian (6·10⁻⁸ rad each).
+inline constexpr int kAngleShift = 24;
+
 // Microsteps → nominal finger angle, through the nominal backlash and the
 // tabulated slider-crank; one per gripper (the sleeve drives all fingers).
+// In integers (docs/qemu.md §4): the travel in 1/256 microstep, the angle in
+// 2^-kAngleShift rad.
 class DriveTracker {
  public:
   void reset();
   // Returns the finger angle (rad) for the commanded microstep position.
   float update(const SensingTables& tables, std::int32_t microsteps);
+  // The constants derived from the tables (done by the first update if not
+  // before; reset() forgets them, for tables replaced in place).
+  void prepare(const SensingTables& t);
   float finger_angle_rad() const { return angle_rad_; }
+  std::int32_t finger_angle_units() const { return angle_units_; }
   bool moving() const { return moving_; }
   bool has_moved() const { return has_moved_; }
 
@@ -97,22 +106,37 @@ class DriveTracker {
   bool moving_ = false;
   bool has_moved_ = false;
   std::int32_t last_microsteps_ = 0;
-  float link_travel_mm_ = 0.0f;               // after the play
-  const SensingTables* scale_for_ = nullptr;  // the tables mm_per_microstep_ is for
-  float mm_per_microstep_ = 0.0f;
+  std::int64_t link_travel_ = 0;              // after the play, 1/256 microstep
+  const SensingTables* scale_for_ = nullptr;  // the tables the constants below are for
+  std::int64_t backlash_ = 0;                 // 1/256 microstep
+  // The linkage table's index in 1/65536 of a point: (travel · index_multiplier) >> index_shift.
+  std::int64_t index_multiplier_ = 0;
+  int index_shift_ = 0;
+  std::int32_t angle_table_[kMaxLinkagePoints] = {};  // finger_angle_rad, angle units
+  std::int32_t angle_units_ = 0;
   float angle_rad_ = 0.0f;
 };
 
-// Finger angle at a sleeve travel from the tabulated linkage (clamped).
-float finger_angle_for_travel(const SensingTables& tables, float travel_mm);
-
 // Exponentially weighted least-squares line y(x), read at the newest x: no
-// lag on a straight signal, a plain average while x holds still.
+// lag on a straight signal, a plain average while x holds still. In
+// integers (docs/qemu.md §4): x in 2^-30 rad (|x| < 2^30), y in 2^-14
+// counts (|y| < 2^30), the weight in Q8, the gain 1/weight in Q24 and the
+// slope in Q30.
 struct LineSmoother {
-  float weight = 0.0f, mean_x = 0.0f, mean_y = 0.0f, cxx = 0.0f, cxy = 0.0f;
-  void add(float x, float y, float window_readings);
-  float slope() const { return cxy / (cxx + 1e-12f); }  // regularised below 1 µrad of spread
-  float at(float x) const { return mean_y + slope() * (x - mean_x); }
+  std::uint32_t weight_q8 = 0;  // Σ decay^age; 0: no reading yet
+  std::uint32_t gain_q24 = 0;   // 1 / weight
+  std::int32_t mean_x = 0, mean_y = 0;
+  std::uint64_t cxx = 0;       // weighted variance of x
+  std::int64_t cxy = 0;        // weighted covariance
+  std::int32_t slope_q30 = 0;  // cxy / cxx (regularised), y units per x unit
+  // One reading; decay_q30 = 1 − 1/window.
+  void add(std::int32_t x, std::int32_t y, std::uint32_t decay_q30);
+  std::int32_t at(std::int32_t x) const;
+  // The weight is at least 4 (a line through fewer readings is mostly noise).
+  bool readable() const { return weight_q8 >= 4 * 256; }
+  float weight() const;    // Σ decay^age
+  float cxx_rad2() const;  // cxx in rad²
+  float slope_counts_per_rad() const;
 };
 
 class GripperSensing;
@@ -135,9 +159,13 @@ class FingerSensing {
   // on the tick). GripperSensing keeps one for all fingers; a FingerSensing
   // used on its own derives them per update (same values, same results).
   struct Derived {
-    float wide_decay = 0.0f;                     // 1 − 1/W
-    float narrow_decay = 0.0f;                   // 1 − 1/(W/2)
+    std::uint32_t wide_decay_q30 = 0;            // 1 − 1/W
+    std::uint32_t narrow_decay_q30 = 0;          // 1 − 1/(W/2)
     float gate_counts = 0.0f;                    // the glitch gate
+    std::int32_t gate_q8 = 0;                    // the same, 1/256 count
+    std::int32_t gate_line = 0;                  // the same, line units (2^-14 count)
+    std::int32_t threshold_q8 = 0;               // detect_threshold_counts, 1/256 count
+    std::int32_t release_line = 0;               // half of it, line units
     float rope_mm_per_count = 0.0f;              // rope_sign / counts_per_rope_mm
     float inv_spacing_mm = 0.0f;                 // 1 / the paper's node spacing
     float n_per_rope_mm[kMaxContactNodes] = {};  // 1 / c_L
@@ -151,9 +179,9 @@ class FingerSensing {
   const FingerReadout& update(const SensingTables& tables, const Derived& derived,
                               const DriveTracker& drive, std::uint16_t adc_code,
                               std::uint32_t time_us);
-  void start_contact(const SensingTables& t, float angle, std::uint32_t time_us);
-  void smooth(const SensingTables& t, const Derived& d, float angle, float counts);
-  void record_levels(const SensingTables& t, float angle);
+  void start_contact(const SensingTables& t, std::int32_t angle_units, std::uint32_t time_us);
+  void smooth(const Derived& d, std::int32_t x, std::int32_t y);
+  void record_levels(const SensingTables& t, float turn);
   bool fit_location(const SensingTables& t);                        // false: nothing to fit
   bool step_object_fit(const SensingTables& t, bool drive_moving);  // true: fitted a pair
   // Before the fit: the onset turns (rotation units) the signal's slope so
@@ -167,28 +195,27 @@ class FingerSensing {
   bool onset_window(const SensingTables& t, OnsetWindow* window) const;
   void estimate_model(const SensingTables& t);
   void prepare_readout(const SensingTables& t, int below);
-  void estimate_paper(const SensingTables& t, const Derived& d, float angle);
+  void estimate_paper(const SensingTables& t, const Derived& d, float turn);
 
   FingerReadout out_;
   // Baseline of the free finger (counts relative to the first reading, so
   // that a wrapped code stays exact in float).
   bool has_first_ = false;
   std::uint16_t first_code_ = 0;
-  float baseline_ = 0.0f;
+  std::int32_t baseline_q8_ = 0;  // 1/256 count
   std::uint32_t baseline_n_ = 0;
   std::uint8_t beyond_ = 0;  // consecutive readings beyond the threshold
   std::uint8_t inside_ = 0;  // consecutive readings back inside (release)
-  float beyond_angle_ = 0.0f;
+  std::int32_t beyond_angle_units_ = 0;
   std::uint32_t beyond_time_us_ = 0;
   std::uint16_t still_ = 0;  // readings with a still drive, in contact
   // Rope signal against finger angle: two local lines (windows W and W/2)
   // combined to cancel their curvature bias (docs/sensing.md §1).
   LineSmoother wide_, narrow_;
-  float smoothed_ = 0.0f;      // sign-corrected: positive when pressed
-  float slope_ = 0.0f;         // d(smoothed)/dφ, counts per rad (the wide line's slope)
-  float narrow_slope_ = 0.0f;  // the narrow line's slope, as of its last reading
-  float contact_angle_ = 0.0f;
-  float last_angle_ = 0.0f;
+  std::int32_t smoothed_line_ = 0;  // sign-corrected (positive when pressed), line units
+  float smoothed_ = 0.0f;           // the same in counts
+  std::int32_t contact_angle_units_ = 0;
+  float last_turn_ = 0.0f;
   float last_smoothed_ = 0.0f;
   // Finger angle at which the smoothed signal first crossed each level.
   std::uint8_t levels_seen_ = 0;
@@ -243,6 +270,10 @@ class FingerSensing {
 class GripperSensing {
  public:
   void reset();
+  // reset(), and the tables' derived constants computed now rather than in
+  // the first update (the firmware calls it when it starts a grasp's
+  // baseline or is given new tables, outside the control tick).
+  void reset(const SensingTables& tables);
   // One control tick: the commanded microstep position and the three codes.
   void update(const SensingTables& tables, std::int32_t microsteps,
               const std::uint16_t (&adc_codes)[kFingerCount], std::uint32_t time_us);

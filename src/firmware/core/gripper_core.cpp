@@ -144,7 +144,7 @@ void GripperCore::enter_homing() {
   fault_ = FaultCode::kNone;
   stop_requested_ = false;
   limit_reached_ = false;
-  sensing_.reset();
+  sensing_.reset(*tables_);
   still_ticks_ = 0;
   profile_.reset(profile_.position());
   profile_.configure(params_.homing_speed_steps_per_s, params_.acceleration_steps_per_s2,
@@ -158,7 +158,7 @@ void GripperCore::enter_idle() {
   fault_ = FaultCode::kNone;
   stop_requested_ = false;
   limit_reached_ = false;
-  sensing_.reset();  // the next baseline is taken while idle
+  sensing_.reset(*tables_);  // the next baseline is taken while idle
   still_ticks_ = 0;
   profile_.reset(profile_.position());
   for (int i = 0; i < kFingerCount; ++i) same_ticks_[i] = 0;
@@ -580,6 +580,7 @@ CommandResult GripperCore::tables_replaced() {
     if (state_ != State::kFault) enter_fault(FaultCode::kBadTables, kNoFinger, hal_.now_us());
     return CommandResult::kBadValue;
   }
+  sensing_.reset(*tables_);  // derived from the new tables now, not in a tick
   return CommandResult::kOk;
 }
 

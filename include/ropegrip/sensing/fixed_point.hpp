@@ -1,0 +1,110 @@
+// Integer arithmetic for the sensing update's per-tick path (docs/qemu.md
+// §4): the Cortex-M3 has no FPU, so a soft-float operation costs tens of
+// instructions where a 32×32→64 multiply or a 32-bit division costs one.
+// The same code runs on the host, so the SIL and the emulated firmware give
+// the same numbers bit for bit.
+#pragma once
+
+#include <cstdint>
+#include <cstring>
+
+namespace ropegrip::sensing::fixed {
+
+inline int leading_zeros(std::uint32_t v) {
+  return v == 0 ? 32 : __builtin_clz(v);
+}
+
+inline int leading_zeros(std::uint64_t v) {
+  const auto high = static_cast<std::uint32_t>(v >> 32);
+  return high != 0 ? __builtin_clz(high) : 32 + leading_zeros(static_cast<std::uint32_t>(v));
+}
+
+// floor(n / d) for a quotient that fits 32 bits ((n >> 32) < d, d > 0):
+// two 16-bit digits of long division on the hardware's 32-bit divide
+// (Knuth's algorithm D as in Hacker's Delight, "divlu"). A 64-bit division
+// would call the library's generic routine, several times as long.
+inline std::uint32_t divide_u64_by_u32(std::uint64_t n, std::uint32_t d) {
+  constexpr std::uint32_t kDigit = 65536u;
+  const int s = leading_zeros(d);
+  const std::uint32_t v = d << s;
+  const std::uint32_t vn1 = v >> 16, vn0 = v & 0xFFFFu;
+  const auto u1 = static_cast<std::uint32_t>(n >> 32);
+  const auto u0 = static_cast<std::uint32_t>(n);
+  const std::uint32_t un32 = s == 0 ? u1 : (u1 << s) | (u0 >> (32 - s));
+  const std::uint32_t un10 = u0 << s;
+  const std::uint32_t un1 = un10 >> 16, un0 = un10 & 0xFFFFu;
+  std::uint32_t q1 = un32 / vn1;
+  std::uint32_t rhat = un32 - q1 * vn1;
+  while (q1 >= kDigit || q1 * vn0 > kDigit * rhat + un1) {
+    --q1;
+    rhat += vn1;
+    if (rhat >= kDigit) break;
+  }
+  const std::uint32_t un21 = un32 * kDigit + un1 - q1 * v;
+  std::uint32_t q0 = un21 / vn1;
+  rhat = un21 - q0 * vn1;
+  while (q0 >= kDigit || q0 * vn0 > kDigit * rhat + un0) {
+    --q0;
+    rhat += vn1;
+    if (rhat >= kDigit) break;
+  }
+  return q1 * kDigit + q0;
+}
+
+// a · b / 2^Q for 0 <= b <= 2^Q (a gain or a decay in Q format, Q <= 30),
+// truncated toward zero; the result's magnitude is at most |a|.
+template <int Q>
+inline std::uint64_t multiply_fraction(std::uint64_t a, std::uint32_t b) {
+  static_assert(Q > 0 && Q <= 30, "the fraction must fit 31 bits");
+  const std::uint64_t high = (a >> 32) * b;  // < 2^62
+  const std::uint64_t low = (a & 0xFFFFFFFFu) * b;
+  return (high << (32 - Q)) + (low >> Q);
+}
+
+template <int Q>
+inline std::int64_t multiply_fraction(std::int64_t a, std::uint32_t b) {
+  const std::uint64_t m = multiply_fraction<Q>(
+      a < 0 ? 0 - static_cast<std::uint64_t>(a) : static_cast<std::uint64_t>(a), b);
+  return a < 0 ? -static_cast<std::int64_t>(m) : static_cast<std::int64_t>(m);
+}
+
+inline float power_of_two(int shift) {
+  // 2^shift from its exponent bits (a 64-bit integer's conversion would
+  // bring the library's double routines into the image), 0 <= shift < 64.
+  const std::uint32_t bits = static_cast<std::uint32_t>(127 + shift) << 23;
+  float f;
+  std::memcpy(&f, &bits, sizeof f);
+  return f;
+}
+
+// v · 2^-shift as a float, for 0 <= shift < 64: the integer's conversion,
+// then the exponent lowered by shift (one soft-float operation instead of
+// two). Exact for |v| < 2^24.
+template <int Shift>
+inline float scaled_to_float(std::int32_t v) {
+  static_assert(Shift >= 0 && Shift < 64, "a float's exponent range");
+  float f = static_cast<float>(v);
+  std::uint32_t bits;
+  std::memcpy(&bits, &f, sizeof bits);
+  constexpr std::uint32_t kLower = static_cast<std::uint32_t>(Shift) << 23;
+  if ((bits & 0x7F800000u) <= kLower) {
+    // Zero, or a result below the normal range: the plain product.
+    return f * (1.0f / power_of_two(Shift));
+  }
+  bits -= kLower;
+  std::memcpy(&f, &bits, sizeof f);
+  return f;
+}
+
+// round(v · 2^shift) of a float, saturated to the int32 range (NaN: 0), for
+// 0 <= shift < 63. For values derived from the tables once, not per tick
+// (float, not double: no double-precision library in the image).
+inline std::int32_t to_fixed(float v, int shift) {
+  const float scaled = v * power_of_two(shift);
+  if (!(scaled == scaled)) return 0;
+  if (scaled >= 2147483520.0f) return INT32_MAX;  // the largest float below 2^31
+  if (scaled <= -2147483648.0f) return INT32_MIN;
+  return static_cast<std::int32_t>(scaled >= 0.0f ? scaled + 0.5f : scaled - 0.5f);
+}
+
+}  // namespace ropegrip::sensing::fixed

@@ -1,0 +1,146 @@
+// The sensing update's integer arithmetic against exact references
+// (u128 and double on the host).
+#include "ropegrip/sensing/fixed_point.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <random>
+
+#include "ropegrip/sensing/finger_sensing.hpp"
+
+namespace ropegrip::sensing {
+namespace {
+
+__extension__ typedef unsigned __int128 u128;  // the exact reference (GCC, Clang)
+
+TEST(FixedPoint, DivideU64ByU32IsTheExactFloorQuotient) {
+  std::mt19937_64 rng(7);
+  int checked = 0;
+  const std::uint32_t edges[] = {1u,       2u,          3u,          0xFFFFu,     0x10000u,
+                                 0x10001u, 0x7FFFFFFFu, 0x80000000u, 0xFFFFFFFEu, 0xFFFFFFFFu};
+  for (std::uint32_t d : edges) {
+    for (int k = 0; k < 2000; ++k) {
+      // Any dividend whose quotient fits 32 bits: n < d · 2^32.
+      const std::uint64_t n = static_cast<std::uint64_t>((static_cast<u128>(rng()) * d) >> 32)
+                                  << 32 |
+                              (rng() & 0xFFFFFFFFu);
+      if ((n >> 32) >= d) continue;
+      ASSERT_EQ(fixed::divide_u64_by_u32(n, d), static_cast<std::uint32_t>(n / d))
+          << n << " / " << d;
+      ++checked;
+    }
+    // The largest dividend for this divisor.
+    const std::uint64_t top = (static_cast<std::uint64_t>(d) << 32) - 1;
+    ASSERT_EQ(fixed::divide_u64_by_u32(top, d), static_cast<std::uint32_t>(top / d));
+  }
+  for (int k = 0; k < 100000; ++k) {
+    const auto d = static_cast<std::uint32_t>(rng() >> (rng() % 32)) | 1u;
+    const std::uint64_t n = rng() % (static_cast<std::uint64_t>(d) << 32);
+    ASSERT_EQ(fixed::divide_u64_by_u32(n, d), static_cast<std::uint32_t>(n / d)) << n << " / " << d;
+    ++checked;
+  }
+  EXPECT_GT(checked, 100000);
+}
+
+TEST(FixedPoint, MultiplyFractionTruncatesTheExactProduct) {
+  std::mt19937_64 rng(11);
+  for (int k = 0; k < 100000; ++k) {
+    const std::uint64_t a = rng() >> (rng() % 64);
+    const auto b = static_cast<std::uint32_t>(rng() % ((1u << 24) + 1));
+    const auto exact = static_cast<std::uint64_t>((static_cast<u128>(a) * b) >> 24);
+    ASSERT_EQ(fixed::multiply_fraction<24>(a, b), exact) << a << " · " << b;
+    const auto s = static_cast<std::int64_t>(a >> 1) * ((k & 1) != 0 ? -1 : 1);
+    const auto magnitude = static_cast<std::int64_t>((static_cast<u128>(s < 0 ? -s : s) * b) >> 24);
+    ASSERT_EQ(fixed::multiply_fraction<24>(s, b), s < 0 ? -magnitude : magnitude);
+  }
+  EXPECT_EQ(fixed::multiply_fraction<30>(std::uint64_t{1} << 62, 1u << 30), std::uint64_t{1} << 62);
+}
+
+TEST(FixedPoint, ScaledToFloatIsTheExactPowerOfTwoProduct) {
+  std::mt19937 rng(5);
+  for (int k = 0; k < 100000; ++k) {
+    const auto v = static_cast<std::int32_t>(rng() >> (rng() % 32)) * ((k & 1) != 0 ? -1 : 1);
+    ASSERT_EQ(fixed::scaled_to_float<14>(v), std::ldexp(static_cast<float>(v), -14)) << v;
+    ASSERT_EQ(fixed::scaled_to_float<30>(v), std::ldexp(static_cast<float>(v), -30)) << v;
+  }
+  EXPECT_EQ(fixed::scaled_to_float<8>(0), 0.0f);
+  // Below the normal range the plain product (a subnormal) is returned.
+  EXPECT_EQ(fixed::scaled_to_float<63>(1), std::ldexp(1.0f, -63));
+}
+
+TEST(FixedPoint, ToFixedRoundsAndSaturates) {
+  EXPECT_EQ(fixed::to_fixed(1.5f, 8), 384);
+  EXPECT_EQ(fixed::to_fixed(-0.75f, 2), -3);
+  EXPECT_EQ(fixed::to_fixed(0.3f, 24), 5033165);  // round(0.3 · 2^24) of the float 0.3
+  EXPECT_EQ(fixed::to_fixed(1e9f, 8), INT32_MAX);
+  EXPECT_EQ(fixed::to_fixed(-1e9f, 8), INT32_MIN);
+  EXPECT_EQ(fixed::to_fixed(std::nanf(""), 8), 0);
+}
+
+// The integer line against the same recursion in double precision, with
+// the line's own gains, on a curved, noisy rope signal against a finger
+// turning at a changing speed (and holding still for a while): its reading
+// at the newest angle and its slope agree to a small fraction of a count;
+// and its gains are within 0.2 % of the exponential weights' 1/Σλ^k.
+TEST(LineSmoother, FollowsTheExactWeightedLineInDouble) {
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.6);
+  for (const double window : {8.0, 24.0, 48.0, 400.0}) {
+    LineSmoother line;
+    const double decay = 1.0 - 1.0 / window;
+    const auto decay_q30 = static_cast<std::uint32_t>(std::lround(decay * (1 << 30)));
+    double w = 0, mx = 0, my = 0, cxx = 0, cxy = 0;
+    double x_rad = 0.0;
+    double worst = 0.0, worst_slope = 0.0, worst_gain = 0.0;
+    for (int k = 0; k < 3000; ++k) {
+      // 0.34 mrad a tick, slowing, holding still for 500 ticks, then fast.
+      const double speed = k < 1000 ? 3.4e-4 : (k < 1500 ? 1e-4 : (k < 2000 ? 0.0 : 8e-4));
+      x_rad += speed;
+      const double counts = 400.0 * x_rad + 900.0 * x_rad * x_rad + noise(rng);
+      const auto x = static_cast<std::int32_t>(std::lround(x_rad * std::ldexp(1.0, 30)));
+      const auto y = static_cast<std::int32_t>(std::lround(counts * 256.0)) * 64;
+      line.add(x, y, decay_q30);
+      const double xd = x * std::ldexp(1.0, -30), yd = y * std::ldexp(1.0, -14);
+      w = w * decay + 1.0;
+      const double a = line.gain_q24 * std::ldexp(1.0, -24);
+      worst_gain = std::max(worst_gain, std::fabs(a * w - 1.0));
+      const double dx = xd - mx, dy = yd - my;
+      mx += a * dx;
+      my += a * dy;
+      cxx = (1.0 - a) * (cxx + a * dx * dx);
+      cxy = (1.0 - a) * (cxy + a * dx * dy);
+      if (k < 8) continue;  // the first readings define no slope worth the name
+      const double slope = cxy / (cxx + 1e-12);
+      const double at = my + slope * (xd - mx);
+      worst = std::max(worst, std::fabs(line.at(x) * std::ldexp(1.0, -14) - at));
+      if (speed > 0.0 && k % 1000 > 200)
+        worst_slope = std::max(worst_slope,
+                               std::fabs(line.slope_counts_per_rad() - slope) / std::fabs(slope));
+    }
+    EXPECT_LT(worst, 1e-3) << "window " << window;  // counts
+    EXPECT_LT(worst_slope, 1e-4) << "window " << window;
+    EXPECT_LT(worst_gain, 2e-3) << "window " << window;
+  }
+}
+
+TEST(LineSmoother, IsAPlainAverageWhileTheAngleHoldsStill) {
+  LineSmoother line;
+  const auto decay_q30 = static_cast<std::uint32_t>(std::lround((1.0 - 1.0 / 48.0) * (1 << 30)));
+  const std::int32_t ys[] = {100, 300, 200, 400, 250};
+  for (std::int32_t y : ys) line.add(5000, y * 16384, decay_q30);
+  // Weights 1, λ, λ², … from the newest (within the gains' 0.2 %).
+  const double l = 1.0 - 1.0 / 48.0;
+  double sum = 0.0, weight = 0.0, lk = 1.0;
+  for (int k = 4; k >= 0; --k, lk *= l) {
+    sum += ys[k] * lk;
+    weight += lk;
+  }
+  EXPECT_NEAR(line.at(5000) / 16384.0, sum / weight, 0.05);
+  EXPECT_EQ(line.slope_q30, 0);
+  EXPECT_TRUE(line.readable());
+}
+
+}  // namespace
+}  // namespace ropegrip::sensing
