@@ -199,6 +199,35 @@ int nearest_node(const SensingTables& t, float s_mm, int from) {
   return i;
 }
 
+}  // namespace
+
+// nearest_node in integers: s in 2^-16 mm against the nodes' (Derived).
+int FingerSensing::nearest_node_units(const SensingTables& t, const Derived& d, std::int32_t s,
+                                      int from) {
+  if (t.node_count <= 1) return 0;
+  int i = from < t.node_count ? (from > 0 ? from : 0) : t.node_count - 1;
+  const auto distance = [&](int n) {
+    const std::int64_t v = static_cast<std::int64_t>(d.node_s[n]) - s;
+    return v < 0 ? -v : v;
+  };
+  std::int64_t best = distance(i);
+  while (i > 0) {
+    const std::int64_t lower = distance(i - 1);
+    if (lower > best) break;
+    best = lower;
+    --i;
+  }
+  while (i + 1 < t.node_count) {
+    const std::int64_t upper = distance(i + 1);
+    if (!(upper < best)) break;
+    best = upper;
+    ++i;
+  }
+  return i;
+}
+
+namespace {
+
 float column_s(const SensingTables& t, float column) {
   const int last = t.column_count - 1;
   const float c = clampf(column, 0.0f, static_cast<float>(last));
@@ -785,6 +814,8 @@ bool FingerSensing::fit_location(const SensingTables& t) {
     hyp_column_[h] = hyp_column[h];
     hyp_weight_[h] = std::exp(-(hyp_sse[h] - hyp_sse[0]) * sse_scale * inv_two_var);
   }
+  fit_flags_ = sigma_s_mm_ <= kUnobservableSigmaMm ? kFlagNone : kFlagNotObservable;
+  fit_poor_ = fit_chi_ > 5.0f;
   // The model method's confidence changes only here.
   const float location = std::isfinite(sigma_s_mm_) ? std::exp(-0.5f * sigma_s_mm_) : 0.0f;
   const float fit = fit_chi_ > 3.0f ? 3.0f / fit_chi_ : 1.0f;
@@ -794,55 +825,150 @@ bool FingerSensing::fit_location(const SensingTables& t) {
   return true;
 }
 
-void FingerSensing::prepare_readout(const SensingTables& t, int below) {
-  // Between two levels the hypotheses' columns keep their branches; when
-  // all take the same quadratic (through levels a … a+2), their weighted
-  // mean is one quadratic: its coefficients are set here, once per level.
-  if (readout_below_ == below) return;
-  readout_below_ = static_cast<std::int8_t>(below);
-  readout_first_ = -1;
-  const int k = below;
-  int used = 0;
-  int a = -1;
-  for (int h = 0; h < hypotheses_; ++h) {
-    if (h > 0 && hyp_weight_[h] < 1e-3f) break;  // as estimate_model
-    const float c = clampf(hyp_column_[h], 0.0f, static_cast<float>(t.column_count - 1));
-    int j = static_cast<int>(c);
-    if (j >= t.column_count - 1) j = t.column_count - 2;
-    for (int jj = j; jj <= j + 1; ++jj) {
-      const int levels = t.column_levels[jj];
-      if (levels < 3 || k <= 0 || k >= levels) return;  // its own branch
-      const int first = quadratic_first(k, levels);
-      if (a >= 0 && first != a) return;
-      a = first;
-    }
-    ++used;
+namespace {
+
+// Column j's force (N) and position (mm) over the signal's interval [m0,
+// level k) (k levels below it), the same branches as column_response: a
+// quadratic through three levels (the table's values, summed over the
+// columns that share it before its basis is applied: quadratic_first is
+// k − 1 or k − 2 there), or else A + B·δ, δ = m − m0 (counts).
+struct ColumnPiece {
+  int first = -1;  // the quadratic's first level; −1: straight
+  float force[2] = {}, position[2] = {};
+  bool beyond = false;
+};
+
+ColumnPiece column_piece(const SensingTables& t, int j, int k, float m0) {
+  ColumnPiece c;
+  const int levels = t.column_levels[j];
+  const float* x = t.level_counts;
+  const std::int16_t* f = t.force[j];
+  const std::int16_t* p = t.position[j];
+  if (levels == 0) {
+    c.position[0] = t.column_s_mm[j];
+    c.beyond = true;
+    return c;
   }
-  if (used == 0) return;
-  float g[3] = {}, q[3] = {};
+  const int kk = k < levels ? k : levels;
+  if (kk == 0 || (kk == levels && levels == 1)) {
+    // Through zero at the first level's slope (m0 = 0 when k = 0).
+    const float slope = kForceScale * f[0] / x[0];
+    c.force[0] = slope * m0;
+    c.force[1] = slope;
+    c.position[0] = kPositionScale * p[0];
+    c.beyond = kk == levels;
+    return c;
+  }
+  if (kk == levels || levels < 3) {
+    // Straight: past the table along its last segment (flagged), or
+    // between two levels of a two-level column.
+    const int lo = kk == levels ? levels - 2 : kk - 1;
+    const float df = kForceScale * static_cast<float>(f[lo + 1] - f[lo]) / (x[lo + 1] - x[lo]);
+    c.force[0] = kForceScale * f[lo] + df * (m0 - x[lo]);
+    c.force[1] = df;
+    if (kk == levels) {
+      c.position[0] = kPositionScale * p[levels - 1];
+      c.beyond = true;
+    } else {
+      const float dp = kPositionScale * static_cast<float>(p[lo + 1] - p[lo]) / (x[lo + 1] - x[lo]);
+      c.position[0] = kPositionScale * p[lo] + dp * (m0 - x[lo]);
+      c.position[1] = dp;
+    }
+    return c;
+  }
+  c.first = quadratic_first(kk, levels);
+  return c;
+}
+
+// Lagrange's basis through levels a … a+2, expanded about m0:
+// (m − x_l)(m − x_l') = αβ + (α + β)·δ + δ², α = m0 − x_l, β = m0 − x_l'.
+void lagrange_about(const SensingTables& t, int a, float m0, float (*basis)[3]) {
+  const float* x = t.level_counts;
+  for (int i = 0; i < 3; ++i) {
+    const int l1 = a + (i == 0 ? 1 : 0), l2 = a + (i == 2 ? 1 : 2);
+    const float xi = x[a + i];
+    const float r = 1.0f / ((xi - x[l1]) * (xi - x[l2]));
+    const float al = m0 - x[l1], be = m0 - x[l2];
+    basis[i][0] = al * be * r;
+    basis[i][1] = (al + be) * r;
+    basis[i][2] = r;
+  }
+}
+
+}  // namespace
+
+void FingerSensing::prepare_readout(const SensingTables& t, const Derived& d, int below) {
+  // Between two levels every hypothesis' pair of columns keeps its branch,
+  // so their likelihood-weighted force is one quadratic in the signal there
+  // and the best one's position another: built here, once a level (and
+  // after a fit), read every tick in integers.
+  readout_below_ = static_cast<std::int8_t>(below);
+  const float m0 = below == 0 ? 0.0f : t.level_counts[below - 1];
+  readout_start_line_ = below == 0 ? 0 : d.level_line[below - 1];
+  // The interval's width in 1/256 count (the last one is open: every column
+  // is past its table there, so both are straight lines).
+  const float width = below == 0 ? t.level_counts[0]
+                                 : (below < t.level_count ? t.level_counts[below] - m0 : 65536.0f);
+  float force[3] = {}, position[3] = {};
+  // The table values on the two possible quadratics (first level k − 1 and
+  // k − 2), weighted, before the basis.
+  float quad_force[2][3] = {}, quad_position[2][3] = {};
+  bool quad_used[2] = {false, false};
   float total = 0.0f;
-  for (int h = 0; h < used; ++h) {
+  readout_flags_ = kFlagNone;
+  for (int h = 0; h < hypotheses_; ++h) {
+    const float w = hyp_weight_[h];
+    if (h > 0 && w < 1e-3f) break;  // sorted: the rest weigh even less
     const float c = clampf(hyp_column_[h], 0.0f, static_cast<float>(t.column_count - 1));
     int j = static_cast<int>(c);
     if (j >= t.column_count - 1) j = t.column_count - 2;
     const float u = c - static_cast<float>(j);
-    const float w = hyp_weight_[h];
-    for (int i = 0; i < 3; ++i) {
-      g[i] += w * lerp(t.force[j][a + i], t.force[j + 1][a + i], u);
-      if (h == 0) q[i] = lerp(t.position[j][a + i], t.position[j + 1][a + i], u);
+    for (int side = 0; side < 2; ++side) {
+      const int jj = j + side;
+      const float wf = w * (side == 0 ? 1.0f - u : u);              // its share of the force
+      const float wp = h == 0 ? (side == 0 ? 1.0f - u : u) : 0.0f;  // of the position
+      const ColumnPiece piece = column_piece(t, jj, below, m0);
+      if (h == 0 && piece.beyond && (side == 0 ? u < 1.0f : u > 0.0f))
+        readout_flags_ |= kFlagBeyondTable;
+      if (piece.first < 0) {
+        for (int n = 0; n < 2; ++n) {
+          force[n] += wf * piece.force[n];
+          position[n] += wp * piece.position[n];
+        }
+        continue;
+      }
+      const int slot = piece.first == below - 1 ? 0 : 1;
+      quad_used[slot] = true;
+      for (int i = 0; i < 3; ++i) {
+        quad_force[slot][i] += wf * static_cast<float>(t.force[jj][piece.first + i]);
+        quad_position[slot][i] += wp * static_cast<float>(t.position[jj][piece.first + i]);
+      }
     }
     total += w;
   }
-  if (!(total > 0.0f)) return;
-  const float x0 = t.level_counts[a], x1 = t.level_counts[a + 1], x2 = t.level_counts[a + 2];
-  const float r[3] = {1.0f / ((x0 - x1) * (x0 - x2)), 1.0f / ((x1 - x0) * (x1 - x2)),
-                      1.0f / ((x2 - x0) * (x2 - x1))};
-  const float inv_total = 1.0f / total;
-  for (int i = 0; i < 3; ++i) {
-    readout_force_[i] = kForceScale * g[i] * inv_total * r[i];
-    readout_position_[i] = kPositionScale * q[i] * r[i];
+  for (int slot = 0; slot < 2; ++slot) {
+    if (!quad_used[slot]) continue;
+    float basis[3][3];
+    lagrange_about(t, below - 1 - slot, m0, basis);
+    for (int i = 0; i < 3; ++i) {
+      for (int n = 0; n < 3; ++n) {
+        force[n] += kForceScale * quad_force[slot][i] * basis[i][n];
+        position[n] += kPositionScale * quad_position[slot][i] * basis[i][n];
+      }
+    }
   }
-  readout_first_ = static_cast<std::int8_t>(a);
+  const float inv_total = total > 0.0f ? 1.0f / total : 0.0f;
+  // δ in 1/256 count: coefficients per 1/256 count and its square; force
+  // in 2^-20 N, position in 2^-16 mm.
+  constexpr float kPerQ8 = 1.0f / 256.0f, kPerQ8Squared = 1.0f / 65536.0f;
+  constexpr float kForceUnits = 1048576.0f, kPositionUnits = 65536.0f;
+  const float d_max = width * 256.0f;
+  readout_force_ = fixed::build_quadratic(
+      kForceUnits * force[0] * inv_total, kForceUnits * force[1] * inv_total * kPerQ8,
+      kForceUnits * force[2] * inv_total * kPerQ8Squared, d_max);
+  readout_position_ =
+      fixed::build_quadratic(kPositionUnits * position[0], kPositionUnits * position[1] * kPerQ8,
+                             kPositionUnits * position[2] * kPerQ8Squared, d_max);
 }
 
 namespace {
@@ -908,12 +1034,37 @@ bool FingerSensing::onset_window(const SensingTables& t, OnsetWindow* window) co
   return true;
 }
 
-void FingerSensing::estimate_model(const SensingTables& t) {
+void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
   ContactEstimate& e = out_.model;
-  e.flags = fitted_ ? kFlagNone : kFlagLocationPending;
+  if (fitted_) {
+    // After the fit, in integers: the interval's quadratics (prepare_readout
+    // when the signal has moved to another interval).
+    int below = readout_below_ < 0 ? 0 : readout_below_;
+    while (below < t.level_count && smoothed_line_ >= d.level_line[below]) ++below;
+    while (below > 0 && smoothed_line_ < d.level_line[below - 1]) --below;
+    if (below != readout_below_) prepare_readout(t, d, below);
+    std::int32_t signal = (smoothed_line_ - readout_start_line_) >> (14 - 8);  // 1/256 count
+    if (signal < 0) signal = 0;                      // below the first level
+    std::int32_t force = readout_force_.at(signal);  // 2^-20 N
+    if (force < 0) force = 0;
+    if (d.force_corrected)  // this finger's own modulus (a per-finger calibration)
+      force = static_cast<std::int32_t>(
+          (static_cast<std::int64_t>(force) * d.force_scale_q24[finger_index_]) >> 24);
+    const std::int32_t position = readout_position_.at(signal);  // 2^-16 mm
+    e.force_n = fixed::scaled_to_float<20>(force);
+    e.position_s_mm = fixed::scaled_to_float<16>(position);
+    e.first_contact_s_mm = first_contact_s_mm_;
+    model_node_ = static_cast<std::uint8_t>(nearest_node_units(t, d, position, model_node_));
+    e.node_id = t.nodes[model_node_].node_id;
+    e.flags = readout_flags_ | fit_flags_;
+    if (levels_seen_ >= 3 && fit_poor_) e.flags |= kFlagPoorFit;
+    e.confidence = fit_confidence_;
+    return;
+  }
+  e.flags = kFlagLocationPending;
   LevelPoint lp(t, smoothed_);
   float force = 0.0f, position = 0.0f;
-  if (!fitted_) {
+  {
     // Before the fit: the columns whose onset matches the signal's slope so
     // far, within its uncertainty (all of them in the first readings, when
     // the slope is not known yet); their mean force errs less than any
@@ -991,47 +1142,13 @@ void FingerSensing::estimate_model(const SensingTables& t) {
       force = lerp(f0, f1, u);
       if ((u < 1.0f && beyond0) || (u > 0.0f && beyond1)) e.flags |= kFlagBeyondTable;
     }
-  } else if (prepare_readout(t, lp.below), readout_first_ >= 0) {
-    // One quadratic for every hypothesis: no column look-up on this tick.
-    const float* x = t.level_counts + readout_first_;
-    const float d0 = smoothed_ - x[0], d1 = smoothed_ - x[1], d2 = smoothed_ - x[2];
-    const float n0 = d1 * d2, n1 = d0 * d2, n2 = d0 * d1;
-    force = n0 * readout_force_[0] + n1 * readout_force_[1] + n2 * readout_force_[2];
-    position = n0 * readout_position_[0] + n1 * readout_position_[1] + n2 * readout_position_[2];
-  } else {
-    float total = 0.0f;
-    for (int h = 0; h < hypotheses_; ++h) {
-      const float c = clampf(hyp_column_[h], 0.0f, static_cast<float>(t.column_count - 1));
-      const float w = hyp_weight_[h];
-      if (h > 0 && w < 1e-3f) break;  // sorted: the rest weigh even less
-      int j = static_cast<int>(c);
-      if (j >= t.column_count - 1) j = t.column_count - 2;
-      const float u = c - static_cast<float>(j);
-      float f0 = 0.0f, p0 = 0.0f, f1 = 0.0f, p1 = 0.0f;
-      bool beyond0 = false, beyond1 = false;
-      column_response(t, lp, j, &f0, h == 0 ? &p0 : nullptr, &beyond0);
-      column_response(t, lp, j + 1, &f1, h == 0 ? &p1 : nullptr, &beyond1);
-      if (h == 0) {
-        if ((u < 1.0f && beyond0) || (u > 0.0f && beyond1)) e.flags |= kFlagBeyondTable;
-        position = lerp(p0, p1, u);
-      }
-      force += w * lerp(f0, f1, u);
-      total += w;
-    }
-    force = total > 0.0f ? force / total : 0.0f;
   }
-  e.force_n = force;
+  e.force_n = d.force_corrected ? force * d.force_scale[finger_index_] : force;
   e.position_s_mm = position;
   e.first_contact_s_mm = first_contact_s_mm_;
   model_node_ = static_cast<std::uint8_t>(nearest_node(t, e.position_s_mm, model_node_));
   e.node_id = t.nodes[model_node_].node_id;
-  if (!fitted_) {
-    e.confidence = 0.0f;
-    return;
-  }
-  if (!(sigma_s_mm_ <= kUnobservableSigmaMm)) e.flags |= kFlagNotObservable;
-  if (levels_seen_ >= 3 && fit_chi_ > 5.0f) e.flags |= kFlagPoorFit;
-  e.confidence = fit_confidence_;
+  e.confidence = 0.0f;
 }
 
 void FingerSensing::Derived::prepare(const SensingTables& t) {
@@ -1049,9 +1166,14 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
                                                static_cast<float>(t.node_count - 1)
                                          : 10.0f;
   inv_spacing_mm = 1.0f / spacing;
+  for (int k = 0; k < kMaxLevels; ++k)
+    level_line[k] = k < t.level_count ? fixed::to_fixed(t.level_counts[k], 14) : INT32_MAX;
+  for (int i = 0; i < kMaxContactNodes; ++i)
+    node_s[i] = i < t.node_count ? fixed::to_fixed(t.nodes[i].s_mm, 16) : 0;
   force_corrected = false;
   for (int i = 0; i < kFingerCount; ++i) {
     force_scale[i] = 1.0f + t.finger_force_correction[i];
+    force_scale_q24[i] = fixed::to_fixed(force_scale[i], 24);
     force_corrected = force_corrected || t.finger_force_correction[i] != 0.0f;
   }
   for (int i = 0; i < kMaxContactNodes; ++i) {
@@ -1236,14 +1358,10 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   } else if (drive.moving() && out_.moment == GraspMoment::kComplete) {
     out_.moment = GraspMoment::kContact;
   }
-  estimate_model(t);
+  estimate_model(t, derived);
   estimate_paper(t, derived, turn);
-  if (derived.force_corrected) {
-    // This finger's own modulus (a per-finger calibration), both methods.
-    const float scale = derived.force_scale[finger_index_];
-    out_.model.force_n *= scale;
-    out_.paper.force_n *= scale;
-  }
+  if (derived.force_corrected)  // this finger's own modulus (the model's is in estimate_model)
+    out_.paper.force_n *= derived.force_scale[finger_index_];
   // Release: the smoothed signal is back near the baseline.
   if (smoothed_line_ < derived.release_line && drive.moving()) {
     if (++inside_ >= t.detect_consecutive) {

@@ -612,7 +612,10 @@ TEST(GripperSensing, EachFingersForceScaleMultipliesItsForcesOnly) {
       const FingerReadout& x = a.finger(i);
       const FingerReadout& y = b.finger(i);
       ASSERT_EQ(y.contact, x.contact) << "tick " << k;
-      ASSERT_EQ(y.model.force_n, x.model.force_n * scale[i]) << "tick " << k << " finger " << i;
+      // After the fit the model's force is scaled in integers of 2^-20 N.
+      ASSERT_NEAR(y.model.force_n, x.model.force_n * scale[i],
+                  2e-6f + 1e-6f * std::fabs(x.model.force_n))
+          << "tick " << k << " finger " << i;
       ASSERT_EQ(y.paper.force_n, x.paper.force_n * scale[i]) << "tick " << k << " finger " << i;
       ASSERT_EQ(y.model.position_s_mm, x.model.position_s_mm) << "tick " << k;
       ASSERT_EQ(y.model.confidence, x.model.confidence) << "tick " << k;

@@ -79,6 +79,31 @@ TEST(FixedPoint, ToFixedRoundsAndSaturates) {
   EXPECT_EQ(fixed::to_fixed(std::nanf(""), 8), 0);
 }
 
+// A quadratic built from float coefficients reads within a unit (plus the
+// float coefficients' own rounding) of the exact value over its range, for
+// coefficients of the read-out's sizes: force in 2^-20 N over a level's
+// interval in 1/256 count.
+TEST(FixedPoint, IntegerQuadraticFollowsTheExactPolynomial) {
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
+  for (int k = 0; k < 20000; ++k) {
+    const float d_max = std::ldexp(1.0f, 4 + static_cast<int>(rng() % 22));
+    const float c0 = std::ldexp(unit(rng), 20 + static_cast<int>(rng() % 10));
+    const float c1 = std::ldexp(unit(rng), -static_cast<int>(rng() % 24)) * 1e4f;
+    const float c2 = unit(rng) * std::fabs(c1) / d_max;  // curvature at most the slope's size
+    const fixed::IntegerQuadratic p = fixed::build_quadratic(c0, c1, c2, d_max);
+    for (const float f : {0.0f, 0.13f, 0.5f, 0.77f, 1.0f}) {
+      const auto d = static_cast<std::int32_t>(f * d_max);
+      const double exact =
+          static_cast<double>(c0) + static_cast<double>(c1) * d + static_cast<double>(c2) * d * d;
+      if (std::fabs(exact) > 2e9) continue;
+      const double bound = 2.0 + 1e-6 * (std::fabs(c0) + std::fabs(c1) * d +
+                                         std::fabs(c2) * static_cast<double>(d) * d);
+      ASSERT_NEAR(p.at(d), exact, bound) << c0 << " " << c1 << " " << c2 << " at " << d;
+    }
+  }
+}
+
 // The integer line against the same recursion in double precision, with
 // the line's own gains, on a curved, noisy rope signal against a finger
 // turning at a changing speed (and holding still for a while): its reading

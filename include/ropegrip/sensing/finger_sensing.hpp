@@ -7,6 +7,7 @@
 
 #include <cstdint>
 
+#include "ropegrip/sensing/fixed_point.hpp"
 #include "ropegrip/sensing/sensing_tables.hpp"
 
 namespace ropegrip::sensing {
@@ -166,6 +167,8 @@ class FingerSensing {
     std::int32_t gate_line = 0;                  // the same, line units (2^-14 count)
     std::int32_t threshold_q8 = 0;               // detect_threshold_counts, 1/256 count
     std::int32_t release_line = 0;               // half of it, line units
+    std::int32_t level_line[kMaxLevels] = {};    // level_counts, line units
+    std::int32_t node_s[kMaxContactNodes] = {};  // nodes' s, 2^-16 mm
     float rope_mm_per_count = 0.0f;              // rope_sign / counts_per_rope_mm
     float inv_spacing_mm = 0.0f;                 // 1 / the paper's node spacing
     float n_per_rope_mm[kMaxContactNodes] = {};  // 1 / c_L
@@ -173,6 +176,7 @@ class FingerSensing {
     // 1 + tables.finger_force_correction[i], and whether any is not 1 (the
     // product is skipped for uncalibrated tables).
     float force_scale[kFingerCount] = {};
+    std::int32_t force_scale_q24[kFingerCount] = {};  // the same, Q24
     bool force_corrected = false;
     void prepare(const SensingTables& t);
   };
@@ -193,8 +197,9 @@ class FingerSensing {
     bool second = false;  // the turns are those from level 0 to level 1
   };
   bool onset_window(const SensingTables& t, OnsetWindow* window) const;
-  void estimate_model(const SensingTables& t);
-  void prepare_readout(const SensingTables& t, int below);
+  void estimate_model(const SensingTables& t, const Derived& d);
+  static int nearest_node_units(const SensingTables& t, const Derived& d, std::int32_t s, int from);
+  void prepare_readout(const SensingTables& t, const Derived& d, int below);
   void estimate_paper(const SensingTables& t, const Derived& d, float turn);
 
   FingerReadout out_;
@@ -232,14 +237,16 @@ class FingerSensing {
   float hyp_weight_[kHypotheses] = {};
   float sigma_s_mm_ = 0.0f;
   float fit_chi_ = 0.0f;
-  float fit_confidence_ = 0.0f;  // the model method's confidence, from the last fit
-  // The model read-out between two levels, for the fit's hypotheses when
-  // they all sit on one quadratic: force and position are then
-  // Σ (Π_{l≠i} (m − x_l)) · coefficient_i (cleared by a fit or a contact).
+  float fit_confidence_ = 0.0f;         // the model method's confidence, from the last fit
+  std::uint8_t fit_flags_ = kFlagNone;  // from the last fit: not observable
+  bool fit_poor_ = false;               // the last fit's χ > 5 (flagged from the third level)
+  // The model read-out after the fit between two levels: force (2^-20 N)
+  // and position (2^-16 mm) are quadratics in the signal there, in 1/256
+  // count from the lower level (cleared by a fit or a contact).
   std::int8_t readout_below_ = -1;  // levels below the signal it is for (−1: none)
-  std::int8_t readout_first_ = -1;  // its quadratic's first level (−1: no common quadratic)
-  float readout_force_[3] = {};
-  float readout_position_[3] = {};
+  std::int32_t readout_start_line_ = 0;
+  fixed::IntegerQuadratic readout_force_, readout_position_;
+  std::uint8_t readout_flags_ = kFlagNone;
   bool fitted_ = false;
   // The object fit's sweep over the column pairs (docs/sensing.md §7).
   bool object_turn_ = true;    // may step the object fit now (GripperSensing: fingers in turn)

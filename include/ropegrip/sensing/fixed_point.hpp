@@ -107,4 +107,50 @@ inline std::int32_t to_fixed(float v, int shift) {
   return static_cast<std::int32_t>(scaled >= 0.0f ? scaled + 0.5f : scaled - 0.5f);
 }
 
+// A quadratic c0 + c1·d + c2·d² over 0 <= d <= d_max, evaluated in
+// integers with a product's worth of shifts (docs/qemu.md §4): built once in
+// float (build_quadratic) wherever the coefficients change, read every tick.
+struct IntegerQuadratic {
+  std::int32_t c0 = 0;  // the value at d = 0, output units
+  std::int32_t c1 = 0;  // slope, output units per d unit, · 2^s1
+  std::int32_t c2 = 0;  // curvature, · 2^(s1 + q)
+  std::uint8_t s1 = 0, q = 0;
+  std::int32_t at(std::int32_t d) const {
+    const std::int64_t inner = c1 + ((static_cast<std::int64_t>(c2) * d) >> q);  // |.| <= 2^31
+    const std::int64_t v = c0 + ((inner * d) >> s1);
+    return v > INT32_MAX ? INT32_MAX : (v < INT32_MIN ? INT32_MIN : static_cast<std::int32_t>(v));
+  }
+};
+
+// A shift s in [0, 62] with |v| · 2^s < 2^30 and at most one bit short of
+// the largest such (from the float's exponent: no loop of soft-float
+// products); 62 for 0.
+inline int fit_shift_q30(float v) {
+  std::uint32_t bits;
+  std::memcpy(&bits, &v, sizeof bits);
+  const int biased = static_cast<int>((bits >> 23) & 0xFFu);
+  if (biased == 0) return 62;         // zero or subnormal
+  const int s = 29 - (biased - 127);  // |v| < 2^(E+1)
+  return s < 0 ? 0 : (s > 62 ? 62 : s);
+}
+
+// c0 + c1·d + c2·d² (float, output units) for 0 <= d <= d_max (d_max <
+// 2^31): every intermediate of IntegerQuadratic::at stays within 64 bits.
+inline IntegerQuadratic build_quadratic(float c0, float c1, float c2, float d_max) {
+  IntegerQuadratic p;
+  p.c0 = to_fixed(c0, 0);
+  // c1 + c2·d over the range is linear: its largest magnitude is at an end.
+  const float end = c1 + c2 * d_max;
+  const float inner = (c1 < 0.0f ? -c1 : c1) > (end < 0.0f ? -end : end) ? c1 : end;
+  const int s1 = fit_shift_q30(inner);
+  p.s1 = static_cast<std::uint8_t>(s1);
+  p.c1 = to_fixed(c1, s1);
+  const float c2_scaled = c2 * power_of_two(s1);
+  int q = fit_shift_q30(c2_scaled);
+  if (q + s1 > 62) q = 62 - s1;
+  p.q = static_cast<std::uint8_t>(q);
+  p.c2 = to_fixed(c2_scaled, q);
+  return p;
+}
+
 }  // namespace ropegrip::sensing::fixed
