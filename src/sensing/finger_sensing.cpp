@@ -10,6 +10,8 @@ namespace ropegrip::sensing {
 namespace {
 
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
+// The paper method's mismatch of a node that is no candidate (2^-20 mm).
+constexpr std::uint32_t kNoCandidate = 0xFFFFFFFFu;
 // The paper's law of sines divides by sin(A_bc/2): below this top rotation the
 // node is not yet decided (docs/sensing.md §3).
 constexpr float kPaperMinTurnRad = 0.3f * 3.14159265f / 180.0f;
@@ -143,37 +145,6 @@ void column_response(const SensingTables& t, LevelPoint& lp, int j, float* force
   *force_n = kForceScale * (w[0] * f[a] + w[1] * f[a + 1] + w[2] * f[a + 2]);
   if (position_mm)
     *position_mm = kPositionScale * (w[0] * p[a] + w[1] * p[a + 1] + w[2] * p[a + 2]);
-}
-
-// 2·sin(x/2) for x >= 0: its Taylor series to x⁷ up to 1 rad (the next
-// term is below 2·10⁻⁸ of the value, a fraction of a float's step), the
-// library's sine beyond.
-float two_sin_half(float x) {
-  if (x <= 1.0f) {
-    const float z = x * x;
-    return x + x * z * (-1.0f / 24.0f + z * (1.0f / 1920.0f + z * (-1.0f / 322560.0f)));
-  }
-  return 2.0f * std::sin(0.5f * x);
-}
-
-// sin x and 1 − cos x: their Taylor series up to 1 rad (the first term
-// left out is below 3·10⁻⁸ of the value, under a float's step), the
-// library's functions beyond. A soft-float sine and cosine cost the M3
-// about as much as the rest of the paper's update.
-void sine_and_versine(float x, float* sine, float* versine) {
-  if (std::fabs(x) <= 1.0f) {
-    const float z = x * x;
-    *sine = x + x * z *
-                    (-1.0f / 6.0f +
-                     z * (1.0f / 120.0f + z * (-1.0f / 5040.0f + z * (1.0f / 362880.0f))));
-    *versine =
-        z * (0.5f + z * (-1.0f / 24.0f +
-                         z * (1.0f / 720.0f + z * (-1.0f / 40320.0f + z * (1.0f / 3628800.0f)))));
-    return;
-  }
-  *sine = std::sin(x);
-  const float h = std::sin(0.5f * x);
-  *versine = 2.0f * h * h;
 }
 
 // The node nearest to s, the lower one of a tie, walking from node `from`
@@ -367,11 +338,11 @@ void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_uni
   first_contact_s_mm_ = column_s(t, column_);
   model_node_ = t.prior_node_index;
   paper_node_ = t.prior_node_index;
-  for (float& m : paper_mismatch_) m = kInfinity;
+  for (std::uint32_t& m : paper_mismatch_) m = kNoCandidate;
   paper_cursor_ = 0;
   paper_fresh_ = 0;
   paper_confidence_ = 0.0f;
-  paper_confidence_for_ = -1.0f;
+  paper_confidence_for_ = kNoCandidate;
   sigma_s_mm_ = 0.0f;
   fit_chi_ = 0.0f;
   fit_confidence_ = 0.0f;
@@ -1176,34 +1147,94 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
     force_scale_q24[i] = fixed::to_fixed(force_scale[i], 24);
     force_corrected = force_corrected || t.finger_force_correction[i] != 0.0f;
   }
+  // The paper method's linear maps, per unit of the signal (2^-14 count).
+  float force[kMaxContactNodes] = {}, turn[kMaxContactNodes] = {}, dx[kMaxContactNodes] = {},
+        dy[kMaxContactNodes] = {}, eq6[kMaxContactNodes] = {};
+  constexpr float kPerLineUnit = 1.0f / 16384.0f;
   for (int i = 0; i < kMaxContactNodes; ++i) {
     const PaperNode& n = t.nodes[i];
     const bool used = i < t.node_count && n.rope_mm_per_n != 0.0f;
-    n_per_rope_mm[i] = used ? 1.0f / n.rope_mm_per_n : 0.0f;
-    k_tip_n_per_n[i] = used ? n.k_i9_n_per_mm * std::sqrt(n.tip_dx_mm_per_n * n.tip_dx_mm_per_n +
-                                                          n.tip_dy_mm_per_n * n.tip_dy_mm_per_n)
-                            : 0.0f;
+    if (!used) continue;
+    const float newtons = rope_mm_per_count * kPerLineUnit / n.rope_mm_per_n;  // N a unit
+    force[i] = newtons * 1048576.0f;                                           // 2^-20 N
+    turn[i] = newtons * n.tip_rotation_rad_per_n * 1073741824.0f;              // 2^-30 rad
+    dx[i] = newtons * n.tip_dx_mm_per_n * 1048576.0f;                          // 2^-20 mm
+    dy[i] = newtons * n.tip_dy_mm_per_n * 1048576.0f;
+    eq6[i] = force[i] * n.k_i9_n_per_mm *
+             std::sqrt(n.tip_dx_mm_per_n * n.tip_dx_mm_per_n +
+                       n.tip_dy_mm_per_n * n.tip_dy_mm_per_n);  // F = k_i9 · s_i9
   }
+  // One shift a map, so that its largest coefficient fits Q30.
+  const auto map = [](const float* per_unit, std::int32_t* out, std::uint8_t* shift) {
+    float largest = 0.0f;
+    for (int i = 0; i < kMaxContactNodes; ++i)
+      largest = std::fabs(per_unit[i]) > largest ? std::fabs(per_unit[i]) : largest;
+    const int s = fixed::fit_shift_q30(largest);
+    *shift = static_cast<std::uint8_t>(s);
+    for (int i = 0; i < kMaxContactNodes; ++i) out[i] = fixed::to_fixed(per_unit[i], s);
+  };
+  map(force, paper_force, &paper_force_shift);
+  map(turn, paper_turn, &paper_turn_shift);
+  float tip[2 * kMaxContactNodes];
+  for (int i = 0; i < kMaxContactNodes; ++i) {
+    tip[i] = dx[i];
+    tip[kMaxContactNodes + i] = dy[i];
+  }
+  std::int32_t tip_out[2 * kMaxContactNodes];
+  const auto map2 = [&](std::uint8_t* shift) {
+    float largest = 0.0f;
+    for (float v : tip) largest = std::fabs(v) > largest ? std::fabs(v) : largest;
+    const int s = fixed::fit_shift_q30(largest);
+    *shift = static_cast<std::uint8_t>(s);
+    for (int i = 0; i < 2 * kMaxContactNodes; ++i) tip_out[i] = fixed::to_fixed(tip[i], s);
+  };
+  map2(&paper_tip_shift);
+  for (int i = 0; i < kMaxContactNodes; ++i) {
+    paper_dx[i] = tip_out[i];
+    paper_dy[i] = tip_out[kMaxContactNodes + i];
+  }
+  map(eq6, paper_eq6, &paper_eq6_shift);
+  for (int i = 0; i < kMaxContactNodes; ++i)
+    paper_distance[i] = i < t.node_count ? fixed::to_fixed(t.nodes[i].distance_to_tip_mm, 20) : 0;
+  tip_x = fixed::to_fixed(t.tip_x_mm, 20);
+  tip_y = fixed::to_fixed(t.tip_y_mm, 20);
+  // exp(−mismatch / spacing): the mismatch in 2^-20 mm to Q24.
+  const float per_mismatch = 16.0f * inv_spacing_mm;
+  paper_confidence_shift = static_cast<std::uint8_t>(fixed::fit_shift_q30(per_mismatch));
+  paper_confidence_per_mismatch =
+      static_cast<std::uint32_t>(fixed::to_fixed(per_mismatch, paper_confidence_shift));
 }
 
-void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, float turn) {
+namespace {
+
+// (c · m) >> shift: a linear map of the signal (Derived's paper maps).
+std::int64_t map_signal(std::int32_t c, std::int32_t m, int shift) {
+  return (static_cast<std::int64_t>(c) * m) >> shift;
+}
+
+std::int64_t clamp_magnitude(std::int64_t v, std::int64_t limit) {
+  return v > limit ? limit : (v < -limit ? -limit : v);
+}
+
+// The paper's top turns at least 0.3° and less than a quarter turn (above),
+// in 2^-30 rad.
+constexpr std::int64_t kPaperMinTurnUnits = 5621440;     // 0.3° · 2^30
+constexpr std::int64_t kPaperMaxTurnUnits = 1686629713;  // π/2 · 2^30
+
+}  // namespace
+
+void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, std::int32_t turn) {
   // Eq. 7 with the rigid-top reading of Fig. 4: between moments b and c the
   // part of the finger beyond the contact turns about the (held) contact
   // point, so the tip's chord S_bc and the top's turn A_bc give the
   // contact's distance from the tip, FD = S_bc / (2 sin(A_bc/2)). Each node
   // hypothesis i turns the rope signal into its own tip motion through the
   // linear model; the node whose FD matches its own distance is taken, and
-  // F = k_i9 · s_i9 (Eq. 6). Derivation: docs/sensing.md §3.
+  // F = k_i9 · s_i9 (Eq. 6). Derivation: docs/sensing.md §3. In integers
+  // (docs/qemu.md §4): the signal in line units, the turn in 2^-30 rad,
+  // lengths in 2^-20 mm.
   ContactEstimate& e = out_.paper;
-  const float rope_mm = smoothed_ * d.rope_mm_per_count;
-  // The base turns by −turn in the finger frame at moment b: the tip's chord
-  // is |R(−turn)·(T₀ + u) − T₀| = |u + T₀ − R(turn)·T₀| = |u + W|, with
-  // W = ((1 − cos)·x₀ + sin·y₀, (1 − cos)·y₀ − sin·x₀) (1 − cos by its own
-  // series: no cancellation against T₀).
-  float s = 0.0f, one_minus_c = 0.0f;
-  sine_and_versine(turn, &s, &one_minus_c);
-  const float wx = one_minus_c * t.tip_x_mm + s * t.tip_y_mm;
-  const float wy = one_minus_c * t.tip_y_mm - s * t.tip_x_mm;
+  const std::int32_t m = smoothed_line_;
   // One node a tick, in turn (docs/sensing.md §3: all twelve on every tick
   // were half of the M3's sensing update): each node's mismatch
   // |chord / den − FD| is at most node_count − 1 ticks old.
@@ -1211,20 +1242,42 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, flo
   for (int c = 0; c < kPaperNodesPerUpdate && c < count; ++c) {
     const int i = paper_cursor_ < count ? paper_cursor_ : 0;
     paper_cursor_ = static_cast<std::uint8_t>(i + 1 < count ? i + 1 : 0);
-    paper_mismatch_[i] = kInfinity;  // not a candidate (no press, or the top has not turned)
-    const PaperNode& n = t.nodes[i];
-    const float force = rope_mm * d.n_per_rope_mm[i];
-    if (!(force > 0.0f)) continue;
-    const float top_turn = std::fabs(force * n.tip_rotation_rad_per_n - turn);
-    if (top_turn < kPaperMinTurnRad || !(top_turn < kPaperMaxTurnRad)) continue;
-    const float dx = wx + force * n.tip_dx_mm_per_n;
-    const float dy = wy + force * n.tip_dy_mm_per_n;
-    const float chord = std::sqrt(dx * dx + dy * dy);
-    const float den = two_sin_half(top_turn);
-    paper_mismatch_[i] = std::fabs(chord - den * n.distance_to_tip_mm) / den;
+    paper_mismatch_[i] = kNoCandidate;  // no press, or the top has not turned
+    if (!(map_signal(d.paper_force[i], m, d.paper_force_shift) > 0)) continue;
+    std::int64_t top = map_signal(d.paper_turn[i], m, d.paper_turn_shift) - turn;
+    top = top < 0 ? -top : top;
+    if (top < kPaperMinTurnUnits || top >= kPaperMaxTurnUnits) continue;
+    // The base turns by −turn in the finger frame at moment b: the tip's
+    // chord is |u + T₀ − R(turn)·T₀| = |u + W|, with W = ((1 − cos)·x₀ +
+    // sin·y₀, (1 − cos)·y₀ − sin·x₀) (1 − cos by its own series).
+    std::int32_t sine = 0, versine = 0;
+    fixed::sine_and_versine_q30(turn, &sine, &versine);
+    const std::int64_t wx = (static_cast<std::int64_t>(versine) * d.tip_x +
+                             static_cast<std::int64_t>(sine) * d.tip_y) >>
+                            30;
+    const std::int64_t wy = (static_cast<std::int64_t>(versine) * d.tip_y -
+                             static_cast<std::int64_t>(sine) * d.tip_x) >>
+                            30;
+    constexpr std::int64_t kLengthLimit = INT32_MAX;  // 2048 mm
+    const std::int64_t dx =
+        clamp_magnitude(wx + map_signal(d.paper_dx[i], m, d.paper_tip_shift), kLengthLimit);
+    const std::int64_t dy =
+        clamp_magnitude(wy + map_signal(d.paper_dy[i], m, d.paper_tip_shift), kLengthLimit);
+    const std::uint32_t chord = fixed::square_root_u64(static_cast<std::uint64_t>(dx * dx) +
+                                                       static_cast<std::uint64_t>(dy * dy));
+    const std::int32_t den = fixed::two_sin_half_q30(static_cast<std::int32_t>(top));
+    if (den <= 0) continue;
+    std::int64_t off = static_cast<std::int64_t>(chord) -
+                       ((static_cast<std::int64_t>(den) * d.paper_distance[i]) >> 30);
+    off = off < 0 ? -off : off;
+    const auto den_u = static_cast<std::uint32_t>(den);
+    paper_mismatch_[i] =
+        static_cast<std::uint64_t>(off) < 4u * static_cast<std::uint64_t>(den_u)
+            ? fixed::divide_u64_by_u32(static_cast<std::uint64_t>(off) << 30, den_u)
+            : kNoCandidate - 1;  // a candidate, but far off (over 4096 mm)
   }
   int best = -1;
-  float best_mismatch = kInfinity;
+  std::uint32_t best_mismatch = kNoCandidate;
   for (int i = 0; i < count; ++i) {
     if (paper_mismatch_[i] < best_mismatch) {
       best_mismatch = paper_mismatch_[i];
@@ -1240,10 +1293,15 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, flo
   }
   e.flags = kFlagNone;
   if (best >= 0 && paper_fresh_ >= count) {
-    // The confidence changes only with the best node's mismatch.
+    // The confidence, exp(−mismatch / spacing), changes only with the best
+    // node's mismatch.
     if (best != paper_node_ || best_mismatch != paper_confidence_for_) {
       paper_confidence_for_ = best_mismatch;
-      paper_confidence_ = std::exp(-best_mismatch * d.inv_spacing_mm);
+      const std::uint64_t v =
+          (static_cast<std::uint64_t>(best_mismatch) * d.paper_confidence_per_mismatch) >>
+          d.paper_confidence_shift;
+      paper_confidence_ = fixed::scaled_to_float<30>(
+          fixed::exp_negative_q30(v > 0xFFFFFFFFu ? 0xFFFFFFFFu : static_cast<std::uint32_t>(v)));
     }
     paper_node_ = static_cast<std::uint8_t>(best);
     e.confidence = paper_confidence_;
@@ -1252,8 +1310,11 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, flo
     e.confidence = 0.0f;
   }
   const PaperNode& n = t.nodes[paper_node_];
-  const float force = rope_mm * d.n_per_rope_mm[paper_node_];
-  e.force_n = force > 0.0f ? force * d.k_tip_n_per_n[paper_node_] : 0.0f;
+  std::int64_t force = map_signal(d.paper_eq6[paper_node_], m, d.paper_eq6_shift);  // 2^-20 N
+  force = force > 0 ? (force > INT32_MAX ? INT32_MAX : force) : 0;
+  if (d.force_corrected)  // this finger's own modulus (a per-finger calibration)
+    force = (force * d.force_scale_q24[finger_index_]) >> 24;
+  e.force_n = fixed::scaled_to_float<20>(static_cast<std::int32_t>(force));
   e.position_s_mm = n.s_mm;
   e.first_contact_s_mm = n.s_mm;
   e.node_id = n.node_id;
@@ -1359,9 +1420,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
     out_.moment = GraspMoment::kContact;
   }
   estimate_model(t, derived);
-  estimate_paper(t, derived, turn);
-  if (derived.force_corrected)  // this finger's own modulus (the model's is in estimate_model)
-    out_.paper.force_n *= derived.force_scale[finger_index_];
+  estimate_paper(t, derived, x);
   // Release: the smoothed signal is back near the baseline.
   if (smoothed_line_ < derived.release_line && drive.moving()) {
     if (++inside_ >= t.detect_consecutive) {

@@ -612,11 +612,13 @@ TEST(GripperSensing, EachFingersForceScaleMultipliesItsForcesOnly) {
       const FingerReadout& x = a.finger(i);
       const FingerReadout& y = b.finger(i);
       ASSERT_EQ(y.contact, x.contact) << "tick " << k;
-      // After the fit the model's force is scaled in integers of 2^-20 N.
+      // Both forces are scaled in integers of 2^-20 N (the model's after the fit).
       ASSERT_NEAR(y.model.force_n, x.model.force_n * scale[i],
                   2e-6f + 1e-6f * std::fabs(x.model.force_n))
           << "tick " << k << " finger " << i;
-      ASSERT_EQ(y.paper.force_n, x.paper.force_n * scale[i]) << "tick " << k << " finger " << i;
+      ASSERT_NEAR(y.paper.force_n, x.paper.force_n * scale[i],
+                  2e-6f + 1e-6f * std::fabs(x.paper.force_n))
+          << "tick " << k << " finger " << i;
       ASSERT_EQ(y.model.position_s_mm, x.model.position_s_mm) << "tick " << k;
       ASSERT_EQ(y.model.confidence, x.model.confidence) << "tick " << k;
       ASSERT_EQ(y.paper.node_id, x.paper.node_id) << "tick " << k;

@@ -104,6 +104,47 @@ TEST(FixedPoint, IntegerQuadraticFollowsTheExactPolynomial) {
   }
 }
 
+TEST(FixedPoint, SquareRootIsTheExactFloor) {
+  std::mt19937_64 rng(17);
+  for (int k = 0; k < 200000; ++k) {
+    const std::uint64_t n = rng() >> (rng() % 64);
+    const std::uint64_t r = fixed::square_root_u64(n);
+    ASSERT_LE(static_cast<u128>(r) * r, n) << n;
+    ASSERT_GT((static_cast<u128>(r) + 1) * (r + 1), n) << n;
+  }
+  for (const std::uint64_t n :
+       {std::uint64_t{0}, std::uint64_t{1}, std::uint64_t{3}, std::uint64_t{1} << 32,
+        (std::uint64_t{1} << 32) - 1, ~std::uint64_t{0}, ~std::uint64_t{0} - 1}) {
+    const std::uint64_t r = fixed::square_root_u64(n);
+    ASSERT_LE(static_cast<u128>(r) * r, n) << n;
+    ASSERT_GT((static_cast<u128>(r) + 1) * (r + 1), n) << n;
+  }
+}
+
+TEST(FixedPoint, SeriesAndExponentialMatchTheLibrary) {
+  double worst_sine = 0, worst_versine = 0, worst_half = 0, worst_exp = 0;
+  for (int k = -1000; k <= 1000; ++k) {
+    const double x = k / 1000.0;
+    std::int32_t s = 0, v = 0;
+    fixed::sine_and_versine_q30(static_cast<std::int32_t>(std::lround(x * (1 << 30))), &s, &v);
+    worst_sine = std::max(worst_sine, std::fabs(s / 1073741824.0 - std::sin(x)));
+    worst_versine = std::max(worst_versine, std::fabs(v / 1073741824.0 - (1.0 - std::cos(x))));
+    const double h = std::fabs(x) * 1.5707963;
+    const std::int32_t t =
+        fixed::two_sin_half_q30(static_cast<std::int32_t>(std::lround(h * (1 << 30))));
+    worst_half = std::max(worst_half, std::fabs(t / 1073741824.0 - 2.0 * std::sin(0.5 * h)));
+    const double e = (k + 1000) * 0.011;  // 0 … 22
+    const std::int32_t q =
+        fixed::exp_negative_q30(static_cast<std::uint32_t>(std::lround(e * (1 << 24))));
+    worst_exp = std::max(worst_exp, std::fabs(q / 1073741824.0 - std::exp(-e)));
+  }
+  EXPECT_LT(worst_sine, 3e-8);
+  EXPECT_LT(worst_versine, 3e-9);
+  EXPECT_LT(worst_half, 3e-8);
+  EXPECT_LT(worst_exp, 2e-7);  // v in Q24: 6·10⁻⁸ a unit
+  EXPECT_EQ(fixed::exp_negative_q30(0), 1 << 30);
+}
+
 // The integer line against the same recursion in double precision, with
 // the line's own gains, on a curved, noisy rope signal against a finger
 // turning at a changing speed (and holding still for a while): its reading

@@ -171,8 +171,22 @@ class FingerSensing {
     std::int32_t node_s[kMaxContactNodes] = {};  // nodes' s, 2^-16 mm
     float rope_mm_per_count = 0.0f;              // rope_sign / counts_per_rope_mm
     float inv_spacing_mm = 0.0f;                 // 1 / the paper's node spacing
-    float n_per_rope_mm[kMaxContactNodes] = {};  // 1 / c_L
-    float k_tip_n_per_n[kMaxContactNodes] = {};  // k_i9 · |tip displacement per newton|
+    // The paper method in integers (estimate_paper): per node, linear maps
+    // of the signal (line units) to its force (2^-20 N), its top's turn
+    // (2^-30 rad), the tip's displacement (2^-20 mm) and Eq. 6's force
+    // (2^-20 N): value = (coefficient · signal) >> shift, one shift a map.
+    std::int32_t paper_force[kMaxContactNodes] = {};
+    std::int32_t paper_turn[kMaxContactNodes] = {};
+    std::int32_t paper_dx[kMaxContactNodes] = {};
+    std::int32_t paper_dy[kMaxContactNodes] = {};
+    std::int32_t paper_eq6[kMaxContactNodes] = {};
+    std::uint8_t paper_force_shift = 0, paper_turn_shift = 0, paper_tip_shift = 0,
+                 paper_eq6_shift = 0;
+    std::int32_t paper_distance[kMaxContactNodes] = {};  // to the tip, 2^-20 mm
+    std::int32_t tip_x = 0, tip_y = 0;                   // 2^-20 mm
+    // A mismatch (2^-20 mm) over the node spacing in Q24: (m · c) >> shift.
+    std::uint32_t paper_confidence_per_mismatch = 0;
+    std::uint8_t paper_confidence_shift = 0;
     // 1 + tables.finger_force_correction[i], and whether any is not 1 (the
     // product is skipped for uncalibrated tables).
     float force_scale[kFingerCount] = {};
@@ -200,7 +214,7 @@ class FingerSensing {
   void estimate_model(const SensingTables& t, const Derived& d);
   static int nearest_node_units(const SensingTables& t, const Derived& d, std::int32_t s, int from);
   void prepare_readout(const SensingTables& t, const Derived& d, int below);
-  void estimate_paper(const SensingTables& t, const Derived& d, float turn);
+  void estimate_paper(const SensingTables& t, const Derived& d, std::int32_t turn);
 
   FingerReadout out_;
   // Baseline of the free finger (counts relative to the first reading, so
@@ -263,12 +277,12 @@ class FingerSensing {
   // Each node's |FD − its distance to the tip| (mm) at its last refresh, the
   // paper method's node choice; infinite: no candidate (no press, or the
   // top has not turned yet). Refreshed one node a tick, in turn.
-  float paper_mismatch_[kMaxContactNodes] = {};
-  std::uint8_t paper_cursor_ = 0;  // the next node to refresh
-  std::uint8_t paper_fresh_ = 0;   // nodes refreshed since a candidate first appeared
+  std::uint32_t paper_mismatch_[kMaxContactNodes] = {};  // 2^-20 mm; kNoCandidate: none
+  std::uint8_t paper_cursor_ = 0;                        // the next node to refresh
+  std::uint8_t paper_fresh_ = 0;  // nodes refreshed since a candidate first appeared
   float paper_confidence_ = 0.0f;
-  float paper_confidence_for_ = -1.0f;  // the mismatch paper_confidence_ is for
-  std::uint8_t outliers_ = 0;           // readings in a row rejected by the glitch gate
+  std::uint32_t paper_confidence_for_ = 0;  // the mismatch paper_confidence_ is for
+  std::uint8_t outliers_ = 0;               // readings in a row rejected by the glitch gate
   // Which finger this is (tables.finger_force_correction); GripperSensing sets it
   // each update, a FingerSensing on its own is finger 0.
   std::uint8_t finger_index_ = 0;

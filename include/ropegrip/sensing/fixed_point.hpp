@@ -153,4 +153,92 @@ inline IntegerQuadratic build_quadratic(float c0, float c1, float c2, float d_ma
   return p;
 }
 
+// floor(√n) (Newton's iteration on the hardware's 32-bit divide, then one
+// 64/32 step and an exact correction).
+inline std::uint32_t square_root_u32(std::uint32_t x) {
+  if (x == 0) return 0;
+  const int bits = 32 - leading_zeros(x);
+  std::uint32_t r = 1u << ((bits + 1) / 2);  // >= √x
+  for (;;) {
+    const std::uint32_t next = (r + x / r) / 2;
+    if (next >= r) break;
+    r = next;
+  }
+  return r;
+}
+
+inline std::uint32_t square_root_u64(std::uint64_t n) {
+  if (n >> 32 == 0) return square_root_u32(static_cast<std::uint32_t>(n));
+  // √(n / 4^k) · 2^k from the top 32 (or 31) bits, then one Newton step.
+  const int k = (32 - leading_zeros(static_cast<std::uint32_t>(n >> 32)) + 1) / 2;
+  std::uint64_t r =
+      static_cast<std::uint64_t>(square_root_u32(static_cast<std::uint32_t>(n >> (2 * k)))) << k;
+  if (r > n >> 32) {
+    r = (r + divide_u64_by_u32(n, static_cast<std::uint32_t>(r))) / 2;
+  } else {
+    r = 0xFFFFFFFFu;  // n within 2^33 of 2^64: √n is 2^32 − 1 or just below
+  }
+  while (r * r > n) --r;  // at most a few steps: the start was within 2^-15
+  while (r < 0xFFFFFFFFu && (r + 1) * (r + 1) <= n) ++r;
+  return static_cast<std::uint32_t>(r);
+}
+
+// Q30 products for the series below: a · b / 2^30, rounded.
+inline std::int32_t multiply_q30(std::int32_t a, std::int32_t b) {
+  return static_cast<std::int32_t>((static_cast<std::int64_t>(a) * b + (1 << 29)) >> 30);
+}
+
+// sin x for |x| <= 1 rad in Q30 (x in Q30): its Taylor series to x⁹ (the
+// first term left out is below 3·10⁻⁸).
+inline std::int32_t sine_q30(std::int32_t x, std::int32_t z /* x² in Q30 */) {
+  constexpr std::int32_t s3 = -178956971, s5 = 8947849, s7 = -213044, s9 = 2959;  // ±2^30/k!
+  std::int32_t p = s7 + multiply_q30(z, s9);
+  p = s5 + multiply_q30(z, p);
+  p = s3 + multiply_q30(z, p);
+  return x + multiply_q30(multiply_q30(x, z), p);
+}
+
+// sin x and 1 − cos x for |x| <= 1 rad in Q30, to x⁹ and x¹⁰ (1 − cos x
+// by its own series: no cancellation for small x).
+inline void sine_and_versine_q30(std::int32_t x, std::int32_t* sine, std::int32_t* versine) {
+  const std::int32_t z = multiply_q30(x, x);
+  *sine = sine_q30(x, z);
+  constexpr std::int32_t c2 = 536870912, c4 = -44739243, c6 = 1491308, c8 = -26631, c10 = 296;
+  std::int32_t q = c8 + multiply_q30(z, c10);
+  q = c6 + multiply_q30(z, q);
+  q = c4 + multiply_q30(z, q);
+  q = c2 + multiply_q30(z, q);
+  *versine = multiply_q30(z, q);
+}
+
+// 2·sin(x/2) for 0 <= x <= π/2 in Q30 (x/2 within the sine's range; x² would
+// not fit Q30).
+inline std::int32_t two_sin_half_q30(std::int32_t x) {
+  const std::int32_t h = x / 2;
+  return 2 * sine_q30(h, multiply_q30(h, h));
+}
+
+// exp(−v) in Q30 for v >= 0 in Q24 (0 beyond v = 21): 2^-(v·log2 e), the
+// fraction's power by its Taylor series in t = f·ln 2 < 0.7 (to t⁸: error
+// below 2·10⁻⁸).
+inline std::int32_t exp_negative_q30(std::uint32_t v_q24) {
+  if (v_q24 >= (21u << 24)) return 0;
+  // v · log2 e in Q24 (log2 e = 1.4426950408889634 in Q30).
+  const std::uint64_t y = (static_cast<std::uint64_t>(v_q24) * 1549082005u) >> 30;
+  const int whole = static_cast<int>(y >> 24);
+  const auto fraction = static_cast<std::int32_t>(y & 0xFFFFFFu);  // Q24
+  // t = fraction · ln 2 in Q30 (ln 2 = 0.6931471805599453 in Q30 = 744261118).
+  const auto t = static_cast<std::int32_t>((static_cast<std::int64_t>(fraction) * 744261118) >> 24);
+  // e^-t = 1 − t(1 − t/2(1 − t/3(1 − … ))), Horner from t⁸.
+  std::int32_t p = (1 << 30) - t / 8;
+  p = (1 << 30) - multiply_q30(t / 7, p);
+  p = (1 << 30) - multiply_q30(t / 6, p);
+  p = (1 << 30) - multiply_q30(t / 5, p);
+  p = (1 << 30) - multiply_q30(t / 4, p);
+  p = (1 << 30) - multiply_q30(t / 3, p);
+  p = (1 << 30) - multiply_q30(t / 2, p);
+  p = (1 << 30) - multiply_q30(t, p);
+  return whole >= 31 ? 0 : p >> whole;
+}
+
 }  // namespace ropegrip::sensing::fixed
