@@ -341,6 +341,8 @@ void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_uni
   for (std::uint32_t& m : paper_mismatch_) m = kNoCandidate;
   paper_cursor_ = 0;
   paper_fresh_ = 0;
+  paper_best_ = -1;
+  paper_best_mismatch_ = kNoCandidate;
   paper_confidence_ = 0.0f;
   paper_confidence_for_ = kNoCandidate;
   sigma_s_mm_ = 0.0f;
@@ -461,11 +463,11 @@ void FingerSensing::smooth(const Derived& d, std::int32_t x, std::int32_t y) {
   smoothed_line_ = richardson(narrow_.at(x), wide_.at(x));
 }
 
-void FingerSensing::record_levels(const SensingTables& t, float turn) {
+void FingerSensing::record_levels(const SensingTables& t, const Derived& d, float turn) {
   bool crossed = false;
   // A line through fewer readings is mostly noise: no crossings from it.
   while (wide_.readable() && levels_seen_ < t.level_count &&
-         smoothed_ >= t.level_counts[levels_seen_]) {
+         smoothed_line_ >= d.level_line[levels_seen_]) {
     const float level = t.level_counts[levels_seen_];
     float a = turn;
     if (smoothed_ > last_smoothed_) {
@@ -1239,7 +1241,8 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, std
   // were half of the M3's sensing update): each node's mismatch
   // |chord / den − FD| is at most node_count − 1 ticks old.
   const int count = t.node_count;
-  for (int c = 0; c < kPaperNodesPerUpdate && c < count; ++c) {
+  const bool refresh = paper_turn_;
+  for (int c = 0; refresh && c < kPaperNodesPerUpdate && c < count; ++c) {
     const int i = paper_cursor_ < count ? paper_cursor_ : 0;
     paper_cursor_ = static_cast<std::uint8_t>(i + 1 < count ? i + 1 : 0);
     paper_mismatch_[i] = kNoCandidate;  // no press, or the top has not turned
@@ -1276,18 +1279,23 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, std
             ? fixed::divide_u64_by_u32(static_cast<std::uint64_t>(off) << 30, den_u)
             : kNoCandidate - 1;  // a candidate, but far off (over 4096 mm)
   }
-  int best = -1;
-  std::uint32_t best_mismatch = kNoCandidate;
-  for (int i = 0; i < count; ++i) {
-    if (paper_mismatch_[i] < best_mismatch) {
-      best_mismatch = paper_mismatch_[i];
-      best = i;
+  // The best node changes only with a refresh.
+  if (refresh) {
+    paper_best_ = -1;
+    paper_best_mismatch_ = kNoCandidate;
+    for (int i = 0; i < count; ++i) {
+      if (paper_mismatch_[i] < paper_best_mismatch_) {
+        paper_best_mismatch_ = paper_mismatch_[i];
+        paper_best_ = static_cast<std::int8_t>(i);
+      }
     }
   }
+  const int best = paper_best_;
+  const std::uint32_t best_mismatch = paper_best_mismatch_;
   // Decided only once every node has been looked at since the first
   // candidate appeared: before that the first one the cursor reaches would
   // win alone.
-  if (best >= 0 && paper_fresh_ < count) {
+  if (refresh && best >= 0 && paper_fresh_ < count) {
     const int fresh = paper_fresh_ + kPaperNodesPerUpdate;
     paper_fresh_ = static_cast<std::uint8_t>(fresh < count ? fresh : count);
   }
@@ -1398,7 +1406,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   smooth(derived, x, pressed_q8 * (1 << kLineYShift));
   smoothed_ = fixed::scaled_to_float<14>(smoothed_line_);
   const float turn = fixed::scaled_to_float<30>(x);
-  record_levels(t, turn);
+  record_levels(t, derived, turn);
   // At most one fit an update: the location fit a new level asks for, or
   // else one pair of the object fit's sweep (docs/sensing.md §4, §7).
   if (heavy_allowed_ && fit_pending_) {
@@ -1443,6 +1451,7 @@ void GripperSensing::reset() {
   for (FingerSensing& f : fingers_) f.reset();
   derived_for_ = nullptr;
   object_turn_ = 0;
+  paper_turn_ = 0;
   fit_waiting_ = false;
   last_fit_work_ = FitWork::kNone;
 }
@@ -1468,6 +1477,10 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
   // tick or two); the
   // fingers take turns at the object fit's sweep, one pair a turn.
   object_turn_ = static_cast<std::uint8_t>(object_turn_ + 1 < kFingerCount ? object_turn_ + 1 : 0);
+  // The paper method's node refresh, one finger an update in turn
+  // (docs/sensing.md §3): a node's mismatch is at most 3 · node_count − 1
+  // updates old.
+  paper_turn_ = static_cast<std::uint8_t>(paper_turn_ + 1 < kFingerCount ? paper_turn_ + 1 : 0);
   const bool waiting = fit_waiting_;
   fit_waiting_ = false;
   bool free = true;
@@ -1475,6 +1488,7 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
   for (int i = 0; i < kFingerCount; ++i) {
     FingerSensing& f = fingers_[i];
     f.object_turn_ = i == object_turn_ && !waiting;
+    f.paper_turn_ = i == paper_turn_;
     f.heavy_allowed_ = free;
     f.finger_index_ = static_cast<std::uint8_t>(i);
     f.update(tables, derived_, drive_, adc_codes[i], time_us);

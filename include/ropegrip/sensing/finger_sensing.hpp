@@ -199,7 +199,7 @@ class FingerSensing {
                               std::uint32_t time_us);
   void start_contact(const SensingTables& t, std::int32_t angle_units, std::uint32_t time_us);
   void smooth(const Derived& d, std::int32_t x, std::int32_t y);
-  void record_levels(const SensingTables& t, float turn);
+  void record_levels(const SensingTables& t, const Derived& d, float turn);
   bool fit_location(const SensingTables& t);                        // false: nothing to fit
   bool step_object_fit(const SensingTables& t, bool drive_moving);  // true: fitted a pair
   // Before the fit: the onset turns (rotation units) the signal's slope so
@@ -279,6 +279,10 @@ class FingerSensing {
   // top has not turned yet). Refreshed one node a tick, in turn.
   std::uint32_t paper_mismatch_[kMaxContactNodes] = {};  // 2^-20 mm; kNoCandidate: none
   std::uint8_t paper_cursor_ = 0;                        // the next node to refresh
+  std::int8_t paper_best_ = -1;                          // the least mismatch's node; −1: none
+  std::uint32_t paper_best_mismatch_ = 0xFFFFFFFFu;
+  // May refresh a node this update (GripperSensing: one finger an update).
+  bool paper_turn_ = true;
   std::uint8_t paper_fresh_ = 0;  // nodes refreshed since a candidate first appeared
   float paper_confidence_ = 0.0f;
   std::uint32_t paper_confidence_for_ = 0;  // the mismatch paper_confidence_ is for
@@ -310,6 +314,7 @@ class GripperSensing {
   const SensingTables* derived_for_ = nullptr;
   FingerSensing::Derived derived_;
   std::uint8_t object_turn_ = 0;  // the finger whose turn it is at the object fit
+  std::uint8_t paper_turn_ = 0;   // the finger whose turn it is at the paper refresh
   bool fit_waiting_ = false;      // a finger's location fit waits for this update
   FitWork last_fit_work_ = FitWork::kNone;
 };
