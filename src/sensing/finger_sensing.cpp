@@ -327,6 +327,8 @@ void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_uni
   wide_ = LineSmoother{};
   narrow_ = LineSmoother{};
   smoothed_line_ = 0;
+  smoothed_slope_q30_ = 0;
+  last_x_ = 0;
   smoothed_ = 0.0f;
   last_turn_ = 0.0f;
   last_smoothed_ = 0.0f;
@@ -392,20 +394,39 @@ void LineSmoother::add(std::int32_t x, std::int32_t y, std::uint32_t decay_q30) 
   const auto tx = static_cast<std::int32_t>((static_cast<std::int64_t>(a) * dx + (1 << 23)) >> 24);
   mean_x += tx;
   mean_y += static_cast<std::int32_t>((static_cast<std::int64_t>(a) * dy + (1 << 23)) >> 24);
+  const std::uint32_t keep = kOne - a;
   // cxx ← (1 − a)(cxx + a·dx²), cxy ← (1 − a)(cxy + a·dx·dy): within 2^63.
   cxx = fixed::multiply_fraction<24>(
-      cxx + static_cast<std::uint64_t>(static_cast<std::int64_t>(tx) * dx), kOne - a);
-  cxy = fixed::multiply_fraction<24>(cxy + static_cast<std::int64_t>(tx) * dy, kOne - a);
-  // slope = cxy / (cxx + floor), both scaled down to a 32-bit divisor.
+      cxx + static_cast<std::uint64_t>(static_cast<std::int64_t>(tx) * dx), keep);
+  cxy = fixed::multiply_fraction<24>(cxy + static_cast<std::int64_t>(tx) * dy, keep);
+  // slope = cxy / (cxx + floor) to about 15 bits: the divisor's top 16 bits
+  // into the dividend's top 32, by the hardware's 32-bit divide. The reading
+  // at the newest angle needs no more: slope · (x − mean_x) is the line's
+  // rise over its window, tens of counts, so 2^-15 of it is below the
+  // signal's 1/256-count unit (a 64/32 long division cost three times as
+  // much, docs/qemu.md §4).
   const std::uint64_t den = cxx + kLineSpreadFloor;
-  const int shift =
-      den >> 32 != 0 ? 32 - fixed::leading_zeros(static_cast<std::uint32_t>(den >> 32)) : 0;
-  const auto d = static_cast<std::uint32_t>(den >> shift);
   const std::uint64_t num =
-      (cxy < 0 ? 0 - static_cast<std::uint64_t>(cxy) : static_cast<std::uint64_t>(cxy)) >> shift;
-  std::int32_t slope = kLineSlopeMax;
-  if (num < 2 * static_cast<std::uint64_t>(d))
-    slope = static_cast<std::int32_t>(fixed::divide_u64_by_u32(num << 30, d));
+      cxy < 0 ? 0 - static_cast<std::uint64_t>(cxy) : static_cast<std::uint64_t>(cxy);
+  std::int32_t slope = 0;
+  if (num >= 2 * den) {
+    slope = kLineSlopeMax;  // 2 and above saturate (Q30 range)
+  } else if (num != 0) {
+    // Both normalised (e_d, e_n bits): num32 / den16 has 15–17 significant
+    // bits whatever the slope's size, and slope · 2^30 = quotient ·
+    // 2^(e_n − e_d + 14).
+    const int e_d = 64 - fixed::leading_zeros(den);  // >= 21: the floor
+    const int e_n = 64 - fixed::leading_zeros(num);
+    const auto den16 = static_cast<std::uint32_t>(den >> (e_d - 16));
+    const auto num32 =
+        static_cast<std::uint32_t>(e_n >= 32 ? num >> (e_n - 32) : num << (32 - e_n));
+    const std::uint32_t quotient = num32 / den16;
+    const int shift = e_n - e_d + 14;  // <= 15 (num < 2 den)
+    const std::uint64_t q = shift >= 0 ? static_cast<std::uint64_t>(quotient) << shift
+                                       : (shift > -32 ? quotient >> -shift : 0u);
+    slope = q > static_cast<std::uint64_t>(kLineSlopeMax) ? kLineSlopeMax
+                                                          : static_cast<std::int32_t>(q);
+  }
   slope_q30 = cxy < 0 ? -slope : slope;
 }
 
@@ -450,8 +471,14 @@ void FingerSensing::smooth(const Derived& d, std::int32_t x, std::int32_t y) {
   // Glitch gate: a reading far off the line's prediction is held back for up
   // to three readings in a row (a spike), accepted after that (a real step).
   // Unchecked, one spike would latch a false level crossing for the grasp.
+  // The prediction is the combined line at the last reading, carried to x
+  // along the combined slope (the same as both lines read at x, to a unit).
   if (wide_.readable()) {
-    const std::int64_t off = static_cast<std::int64_t>(y) - richardson(narrow_.at(x), wide_.at(x));
+    const std::int64_t predicted =
+        smoothed_line_ + ((static_cast<std::int64_t>(smoothed_slope_q30_) *
+                           (static_cast<std::int64_t>(x) - last_x_)) >>
+                          30);
+    const std::int64_t off = static_cast<std::int64_t>(y) - predicted;
     if ((off > d.gate_line || off < -d.gate_line) && outliers_ < 3) {
       ++outliers_;
       return;
@@ -461,6 +488,14 @@ void FingerSensing::smooth(const Derived& d, std::int32_t x, std::int32_t y) {
   wide_.add(x, y, d.wide_decay_q30);
   narrow_.add(x, y, d.narrow_decay_q30);
   smoothed_line_ = richardson(narrow_.at(x), wide_.at(x));
+  // Slopes beyond ±2^30 (65,536 counts a radian) saturate: both then fit the
+  // 32-bit Richardson sum.
+  constexpr std::int32_t kSlopeLimit = (1 << 30) - 1;
+  const auto limit = [](std::int32_t v) {
+    return v > kSlopeLimit ? kSlopeLimit : (v < -kSlopeLimit ? -kSlopeLimit : v);
+  };
+  smoothed_slope_q30_ = richardson(limit(narrow_.slope_q30), limit(wide_.slope_q30));
+  last_x_ = x;
 }
 
 void FingerSensing::record_levels(const SensingTables& t, const Derived& d, float turn) {

@@ -52,8 +52,10 @@ TEST(FixedPoint, MultiplyFractionTruncatesTheExactProduct) {
     const auto exact = static_cast<std::uint64_t>((static_cast<u128>(a) * b) >> 24);
     ASSERT_EQ(fixed::multiply_fraction<24>(a, b), exact) << a << " · " << b;
     const auto s = static_cast<std::int64_t>(a >> 1) * ((k & 1) != 0 ? -1 : 1);
-    const auto magnitude = static_cast<std::int64_t>((static_cast<u128>(s < 0 ? -s : s) * b) >> 24);
-    ASSERT_EQ(fixed::multiply_fraction<24>(s, b), s < 0 ? -magnitude : magnitude);
+    __extension__ typedef __int128 s128;
+    ASSERT_EQ(fixed::multiply_fraction<24>(s, b),
+              static_cast<std::int64_t>((static_cast<s128>(s) * b) >> 24))  // floored
+        << s << " · " << b;
   }
   EXPECT_EQ(fixed::multiply_fraction<30>(std::uint64_t{1} << 62, 1u << 30), std::uint64_t{1} << 62);
 }
@@ -185,7 +187,9 @@ TEST(LineSmoother, FollowsTheExactWeightedLineInDouble) {
         worst_slope = std::max(worst_slope,
                                std::fabs(line.slope_counts_per_rad() - slope) / std::fabs(slope));
     }
-    EXPECT_LT(worst, 1e-3) << "window " << window;  // counts
+    // counts: the slope to about 15 bits (LineSmoother::add) costs a few
+    // 10⁻⁵ of the line's rise over its window, 1/256 count at the default 48.
+    EXPECT_LT(worst, window <= 48.0 ? 2e-3 : 2e-2) << "window " << window;
     EXPECT_LT(worst_slope, 1e-4) << "window " << window;
     EXPECT_LT(worst_gain, 2e-3) << "window " << window;
   }

@@ -231,8 +231,10 @@ class FingerSensing {
   // Rope signal against finger angle: two local lines (windows W and W/2)
   // combined to cancel their curvature bias (docs/sensing.md §1).
   LineSmoother wide_, narrow_;
-  std::int32_t smoothed_line_ = 0;  // sign-corrected (positive when pressed), line units
-  float smoothed_ = 0.0f;           // the same in counts
+  std::int32_t smoothed_line_ = 0;       // sign-corrected (positive when pressed), line units
+  std::int32_t smoothed_slope_q30_ = 0;  // its slope, (4·narrow − wide) / 3, line units
+  std::int32_t last_x_ = 0;              // the angle (line units) of the last reading taken
+  float smoothed_ = 0.0f;                // the same in counts
   std::int32_t contact_angle_units_ = 0;
   float last_turn_ = 0.0f;
   float last_smoothed_ = 0.0f;

@@ -52,7 +52,7 @@ inline std::uint32_t divide_u64_by_u32(std::uint64_t n, std::uint32_t d) {
 }
 
 // a · b / 2^Q for 0 <= b <= 2^Q (a gain or a decay in Q format, Q <= 30),
-// truncated toward zero; the result's magnitude is at most |a|.
+// floored; the result's magnitude is at most |a| (+1 for a negative a).
 template <int Q>
 inline std::uint64_t multiply_fraction(std::uint64_t a, std::uint32_t b) {
   static_assert(Q > 0 && Q <= 30, "the fraction must fit 31 bits");
@@ -61,11 +61,16 @@ inline std::uint64_t multiply_fraction(std::uint64_t a, std::uint32_t b) {
   return (high << (32 - Q)) + (low >> Q);
 }
 
+// The signed product, floored: a = high · 2^32 + low (high signed, low
+// unsigned), so a · b / 2^Q = high · b · 2^(32 − Q) + low · b / 2^Q.
 template <int Q>
 inline std::int64_t multiply_fraction(std::int64_t a, std::uint32_t b) {
-  const std::uint64_t m = multiply_fraction<Q>(
-      a < 0 ? 0 - static_cast<std::uint64_t>(a) : static_cast<std::uint64_t>(a), b);
-  return a < 0 ? -static_cast<std::int64_t>(m) : static_cast<std::int64_t>(m);
+  static_assert(Q > 0 && Q <= 30, "the fraction must fit 31 bits");
+  const auto high = static_cast<std::int32_t>(a >> 32);
+  const auto low = static_cast<std::uint32_t>(a);
+  const std::int64_t h = static_cast<std::int64_t>(high) * static_cast<std::int64_t>(b);
+  return static_cast<std::int64_t>(static_cast<std::uint64_t>(h) << (32 - Q)) +
+         static_cast<std::int64_t>((static_cast<std::uint64_t>(low) * b) >> Q);
 }
 
 inline float power_of_two(int shift) {
