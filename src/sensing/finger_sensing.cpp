@@ -28,6 +28,22 @@ constexpr std::uint32_t kBaselineSettleReadings = 3;
 // The paper method refreshes this many nodes' mismatches an update, in turn.
 constexpr int kPaperNodesPerUpdate = 1;
 
+// The fits' angle unit: kRotationScale / 2^kFitShift rad (2·10⁻⁸ rad), the
+// tables' rotation unit 2^kFitShift finer, so that a level's turn less a
+// table turn is an exact integer and the fits' sums exact.
+constexpr int kFitShift = 10;
+// |turn| between two levels at most 2^26 units (1.3 rad; the table holds at
+// most 0.65 rad): every sum below fits in 64 bits for n <= kMaxLevels.
+constexpr std::int64_t kFitMaxUnits = 67108863;
+
+// A turn between two levels (2^-30 rad) in fit units: × 2^-30 / (2·10⁻⁵ /
+// 2^10) = × 204,800,000 / 2^32 exactly, rounded, clamped.
+std::int32_t fit_units(std::int64_t turn_difference) {
+  std::int64_t v = (turn_difference * 204800000 + (std::int64_t{1} << 31)) >> 32;
+  v = v > kFitMaxUnits ? kFitMaxUnits : (v < -kFitMaxUnits ? -kFitMaxUnits : v);
+  return static_cast<std::int32_t>(v);
+}
+
 float clampf(float v, float lo, float hi) {
   return v < lo ? lo : (v > hi ? hi : v);
 }
@@ -330,8 +346,8 @@ void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_uni
   smoothed_slope_q30_ = 0;
   last_x_ = 0;
   smoothed_ = 0.0f;
-  last_turn_ = 0.0f;
-  last_smoothed_ = 0.0f;
+  last_level_x_ = 0;
+  last_smoothed_line_ = 0;
   levels_seen_ = 0;
   fitted_ = false;
   fit_levels_ = 0;
@@ -498,22 +514,30 @@ void FingerSensing::smooth(const Derived& d, std::int32_t x, std::int32_t y) {
   last_x_ = x;
 }
 
-void FingerSensing::record_levels(const SensingTables& t, const Derived& d, float turn) {
+void FingerSensing::record_levels(const SensingTables& t, const Derived& d, std::int32_t x) {
   bool crossed = false;
   // A line through fewer readings is mostly noise: no crossings from it.
   while (wide_.readable() && levels_seen_ < t.level_count &&
          smoothed_line_ >= d.level_line[levels_seen_]) {
-    const float level = t.level_counts[levels_seen_];
-    float a = turn;
-    if (smoothed_ > last_smoothed_) {
-      const float u = clampf((level - last_smoothed_) / (smoothed_ - last_smoothed_), 0.0f, 1.0f);
-      a = lerp(last_turn_, turn, u);
+    // The turn where the signal crossed the level, between the last
+    // reading's and this one's (in integers: 2^-30 rad).
+    std::int32_t a = x;
+    const std::int32_t rise = smoothed_line_ - last_smoothed_line_;
+    if (rise > 0) {
+      std::int32_t part = d.level_line[levels_seen_] - last_smoothed_line_;
+      part = part < 0 ? 0 : (part > rise ? rise : part);
+      const std::int64_t step = static_cast<std::int64_t>(x) - last_level_x_;
+      const std::uint64_t magnitude =
+          static_cast<std::uint64_t>(step < 0 ? -step : step) * static_cast<std::uint32_t>(part);
+      const auto moved = static_cast<std::int64_t>(
+          fixed::divide_u64_by_u32(magnitude, static_cast<std::uint32_t>(rise)));
+      a = static_cast<std::int32_t>(last_level_x_ + (step < 0 ? -moved : moved));
     }
-    level_angle_[levels_seen_++] = a;
+    level_turn_[levels_seen_++] = a;
     crossed = true;
   }
-  last_turn_ = turn;
-  last_smoothed_ = smoothed_;
+  last_level_x_ = x;
+  last_smoothed_line_ = smoothed_line_;
   // The fit itself runs in update(), when this finger may (GripperSensing
   // lets one finger an update run a fit).
   if (crossed && levels_seen_ >= 2) fit_pending_ = true;
@@ -534,7 +558,7 @@ constexpr int kMinObjectLevels = 5;
 // the location and C are fitted together, per neighbouring pair of columns
 // (s₀ between them at u), with φ₀ free: least squares in (u, C) after
 // centring.
-bool fit_object_pair(const SensingTables& t, int j, int n_seen, const float* level_angle,
+bool fit_object_pair(const SensingTables& t, int j, int n_seen, const std::int32_t* level_turn,
                      float* best_var, ObjectEstimate* best) {
   int n = n_seen;
   if (n > t.column_levels[j]) n = t.column_levels[j];
@@ -547,26 +571,33 @@ bool fit_object_pair(const SensingTables& t, int j, int n_seen, const float* lev
   const std::int16_t* f1 = t.force[j + 1];
   const float lever_a0 = t.column_lever_mm[j], lever_a1 = t.column_lever_mm[j + 1];
   const float lever_b0 = t.column_lever_mm_per_n[j], lever_b1 = t.column_lever_mm_per_n[j + 1];
-  // e (the surplus turn over column j) and d (column j+1 less j) do not
-  // depend on u: their centred sums once; only f is redone per pass.
-  float e[kMaxLevels], d[kMaxLevels], f[kMaxLevels];
-  float me = 0.0f, md = 0.0f;
+  // In integers (docs/qemu.md §4): e (the surplus turn over column j) and d
+  // (column j+1 less j) in fit units, f (the turn per unit of compliance) in
+  // 2^-16 N/mm; the sums exact in 64 bits, n times the centred ones, and
+  // only the 2 × 2 solve in float. e and d do not depend on u: their sums
+  // once; only f is redone per pass.
+  std::int32_t e[kMaxLevels], d[kMaxLevels];
+  std::int64_t se = 0, sd = 0, see = 0, sdd = 0, sde = 0;
   for (int k = 0; k < n; ++k) {
-    e[k] = (level_angle[k] - level_angle[0]) - kRotationScale * static_cast<float>(r0[k]);
-    d[k] = kRotationScale * static_cast<float>(r1[k] - r0[k]);
-    me += e[k];
-    md += d[k];
+    e[k] = fit_units(static_cast<std::int64_t>(level_turn[k]) - level_turn[0]) -
+           static_cast<std::int32_t>(r0[k]) * (1 << kFitShift);
+    d[k] = (static_cast<std::int32_t>(r1[k]) - r0[k]) * (1 << kFitShift);
+    se += e[k];
+    sd += d[k];
+    see += static_cast<std::int64_t>(e[k]) * e[k];
+    sdd += static_cast<std::int64_t>(d[k]) * d[k];
+    sde += static_cast<std::int64_t>(d[k]) * e[k];
   }
-  const float inv_n = 1.0f / static_cast<float>(n);
-  me *= inv_n;
-  md *= inv_n;
-  float see = 0.0f, sdd = 0.0f, sde = 0.0f;
-  for (int k = 0; k < n; ++k) {
-    const float ce = e[k] - me, cd = d[k] - md;
-    see += ce * ce;
-    sdd += cd * cd;
-    sde += cd * ce;
-  }
+  const std::int64_t nn = n;
+  // Back to physical units (rad, N/mm), divided by n: the old float fit's
+  // centred sums.
+  constexpr float kFitUnitRad = kRotationScale / static_cast<float>(1 << kFitShift);
+  constexpr float kFUnit = 1.0f / 65536.0f;  // N/mm
+  const float inv_n2 = 1.0f / static_cast<float>(n * n);
+  const float scale_ee = kFitUnitRad * kFitUnitRad * inv_n2;
+  const float cee = static_cast<float>(nn * see - se * se) * scale_ee;
+  const float cdd = static_cast<float>(nn * sdd - sd * sd) * scale_ee;
+  const float cde = static_cast<float>(nn * sde - sd * se) * scale_ee;
   float u = 0.5f;
   float g = 0.0f;
   float sse = kInfinity;
@@ -574,52 +605,68 @@ bool fit_object_pair(const SensingTables& t, int j, int n_seen, const float* lev
   float det = 0.0f;
   // Twice: the force at the level depends (mildly) on u.
   for (int pass = 0; pass < 2; ++pass) {
-    // f_k = ∫₀^F_k dF / L(F): the turn per unit of compliance (rad · N/mm),
-    // midpoint rule between levels.
-    const float lever_a = lerp(lever_a0, lever_a1, u), lever_b = lerp(lever_b0, lever_b1, u);
-    float force_before = 0.0f, turn_per_compliance = 0.0f, mf = 0.0f;
+    // f_k = ∫₀^F_k dF / L(F), midpoint rule between levels; the force in
+    // mN, the lever in 1/256 mm (at least 1 mm).
+    const auto u_q16 = static_cast<std::int32_t>(u * 65536.0f + 0.5f);
+    const std::int32_t lever_a = fixed::to_fixed(lerp(lever_a0, lever_a1, u), 8);
+    // lever_b (mm/N) · (F + F_before) / 2 with the forces in mN: in 1/256 mm,
+    // · 2^20 for precision.
+    const std::int32_t lever_b = fixed::to_fixed(lerp(lever_b0, lever_b1, u) * 0.128f, 20);
+    std::int32_t force_before = 0;
+    std::int64_t turn_per_compliance = 0;
+    std::int64_t sf = 0, sff_i = 0, sfe = 0, sdf = 0;
     for (int k = 0; k < n; ++k) {
-      const float force = kForceScale * lerp(f0[k], f1[k], u);
-      const float lever = lever_a + lever_b * 0.5f * (force + force_before);
-      turn_per_compliance += (force - force_before) / (lever > 1.0f ? lever : 1.0f);
+      const std::int32_t force =
+          f0[k] + static_cast<std::int32_t>(
+                      (static_cast<std::int64_t>(f1[k] - f0[k]) * u_q16 + 32768) >> 16);
+      std::int64_t lever =
+          lever_a + ((static_cast<std::int64_t>(force + force_before) * lever_b) >> 20);
+      lever = lever < 256 ? 256 : (lever > 256000000 ? 256000000 : lever);
+      const std::int32_t df = force - force_before;  // mN, >= 0 along a column
+      // df / 1000 / (lever / 256) N/mm in 2^-16 N/mm: df · 2^24 / (1000 · lever).
+      const std::uint64_t product = static_cast<std::uint64_t>(lever) * 1000u;
+      const auto divisor =
+          static_cast<std::uint32_t>(product > 0xFFFFFFFFu ? 0xFFFFFFFFu : product);
+      if (df > 0)
+        turn_per_compliance +=
+            fixed::divide_u64_by_u32(static_cast<std::uint64_t>(df) << 24, divisor);
       force_before = force;
-      f[k] = turn_per_compliance;
-      mf += f[k];
+      const std::int64_t fk = turn_per_compliance;  // < 2^24 (16 N over 1 mm)
+      sf += fk;
+      sff_i += fk * fk;
+      sfe += fk * e[k];
+      sdf += fk * d[k];
     }
-    mf *= inv_n;
-    float sfe = 0.0f, sdf = 0.0f;
-    sff = 0.0f;
-    for (int k = 0; k < n; ++k) {
-      const float ce = e[k] - me, cd = d[k] - md, cf = f[k] - mf;
-      sff += cf * cf;
-      sfe += cf * ce;
-      sdf += cd * cf;
-    }
-    det = sdd * sff - sdf * sdf;
+    sff = static_cast<float>(nn * sff_i - sf * sf) * (kFUnit * kFUnit * inv_n2);
+    const float cfe = static_cast<float>(nn * sfe - sf * se) * (kFUnit * kFitUnitRad * inv_n2);
+    const float cdf = static_cast<float>(nn * sdf - sf * sd) * (kFUnit * kFitUnitRad * inv_n2);
+    det = cdd * sff - cdf * cdf;
     if (!(sff > 0.0f)) break;
-    float uu = det > 0.0f ? (sff * sde - sdf * sfe) / det : 0.0f;
+    float uu = det > 0.0f ? (sff * cde - cdf * cfe) / det : 0.0f;
     float gg;
     if (det > 0.0f && uu >= 0.0f && uu <= 1.0f) {
-      gg = (sdd * sfe - sdf * sde) / det;
+      gg = (cdd * cfe - cdf * cde) / det;
     } else {
       // On the pair's edge: u fixed there, g alone.
       uu = clampf(uu, 0.0f, 1.0f);
-      gg = (sfe - uu * sdf) / sff;
+      gg = (cfe - uu * cdf) / sff;
     }
     u = uu;
     g = gg;
-    sse = see - 2.0f * u * sde - 2.0f * g * sfe + u * u * sdd + g * g * sff + 2.0f * u * g * sdf;
+    sse = cee - 2.0f * u * cde - 2.0f * g * cfe + u * u * cdd + g * g * sff + 2.0f * u * g * cdf;
   }
   // Pairs reach different numbers of levels: compared by the residual
-  // variance (three parameters: φ₀, u, C).
-  const float var = (sse > 0.0f ? sse : 0.0f) / static_cast<float>(n - 3);
+  // variance (three parameters: φ₀, u, C); the sums are n-scaled means, so
+  // n × sse is the residual sum.
+  const float var = (sse > 0.0f ? sse * static_cast<float>(n) : 0.0f) / static_cast<float>(n - 3);
   if (!(var < *best_var)) return false;
   *best_var = var;
-  // Standard error of C: the residual variance times (A⁻¹)_CC = sdd / det.
-  const float inv_gg = det > 0.0f ? sdd / det : (sff > 0.0f ? 1.0f / sff : 0.0f);
+  // Standard error of C: the residual variance times (A⁻¹)_CC = sdd / det
+  // (A of the sums, not of the means: 1/n of it here).
+  const float inv_gg = det > 0.0f ? cdd / det : (sff > 0.0f ? 1.0f / sff : 0.0f);
   best->levels = static_cast<std::uint8_t>(n);
   best->compliance_mm_per_n = g;
-  best->sigma_mm_per_n = std::sqrt(var * inv_gg);
+  best->sigma_mm_per_n = std::sqrt(var * inv_gg / static_cast<float>(n));
   return true;
 }
 
@@ -642,7 +689,7 @@ bool FingerSensing::step_object_fit(const SensingTables& t, bool drive_moving) {
     object_pair_ = -1;
     return false;
   }
-  fit_object_pair(t, object_pair_, levels_seen_, level_angle_, &object_best_sse_, &object_best_);
+  fit_object_pair(t, object_pair_, levels_seen_, level_turn_, &object_best_sse_, &object_best_);
   if (++object_pair_ + 1 >= t.column_count) {
     if (object_best_.levels > 0) {
       out_.object = object_best_;
@@ -696,26 +743,7 @@ float object_stiffness_n_per_mm(const ObjectEstimate& e) {
              : 0.0f;
 }
 
-namespace {
-
-// The location fit in integers: the level angles as multiples of
-// kRotationScale / 2^kFitShift rad (5·10⁻⁹ rad at 10 bits, finer than a
-// float's step at these angles), each relative to the first level's, so that
-// e and Δ of a pair are exact integers and their sums exact (no cancellation
-// in the centred sums however large the offset).
-constexpr int kFitShift = 10;
-constexpr float kFitUnitsPerRad = static_cast<float>(1 << kFitShift) / kRotationScale;
-// |turn| between two levels at most 2^26 units (1.3 rad; the table holds at
-// most 0.65 rad): every sum below fits in 64 bits for n <= kMaxLevels.
-constexpr float kFitMaxUnits = 67108863.0f;
-
-std::int32_t fit_units(float turn_rad) {
-  float v = turn_rad * kFitUnitsPerRad;
-  v = v > kFitMaxUnits ? kFitMaxUnits : (v >= -kFitMaxUnits ? v : -kFitMaxUnits);
-  return static_cast<std::int32_t>(v >= 0.0f ? v + 0.5f : v - 0.5f);
-}
-
-}  // namespace
+namespace {}  // namespace
 
 bool FingerSensing::fit_location(const SensingTables& t) {
   // Each column predicts the turn since contact at which every level is
@@ -730,7 +758,8 @@ bool FingerSensing::fit_location(const SensingTables& t) {
   static_assert(kMaxLevels <= 20, "the fit's 64-bit sums hold at most 20 levels");
   constexpr float kUMax = static_cast<float>(1 << kFitShift);
   std::int32_t phi[kMaxLevels];
-  for (int k = 1; k < n; ++k) phi[k] = fit_units(level_angle_[k] - level_angle_[0]);
+  for (int k = 1; k < n; ++k)
+    phi[k] = fit_units(static_cast<std::int64_t>(level_turn_[k]) - level_turn_[0]);
   const std::int64_t nn = n;
   float best_sse = kInfinity;
   float best_u = 0.0f;
@@ -919,10 +948,11 @@ void FingerSensing::prepare_readout(const SensingTables& t, const Derived& d, in
                                  : (below < t.level_count ? t.level_counts[below] - m0 : 65536.0f);
   float force[3] = {}, position[3] = {};
   // The table values on the two possible quadratics (first level k − 1 and
-  // k − 2), weighted, before the basis.
-  float quad_force[2][3] = {}, quad_position[2][3] = {};
+  // k − 2), weighted, before the basis: summed in integers with the weights
+  // in Q16 (a float product per value cost the M3 most of this function).
+  std::int64_t quad_force[2][3] = {}, quad_position[2][3] = {};
   bool quad_used[2] = {false, false};
-  float total = 0.0f;
+  std::int64_t total_q16 = 0;
   readout_flags_ = kFlagNone;
   for (int h = 0; h < hypotheses_; ++h) {
     const float w = hyp_weight_[h];
@@ -931,40 +961,50 @@ void FingerSensing::prepare_readout(const SensingTables& t, const Derived& d, in
     int j = static_cast<int>(c);
     if (j >= t.column_count - 1) j = t.column_count - 2;
     const float u = c - static_cast<float>(j);
+    const std::int32_t u_q16 = fixed::to_fixed(u, 16);
+    const std::int32_t w_q16 = fixed::to_fixed(w, 16);
     for (int side = 0; side < 2; ++side) {
       const int jj = j + side;
-      const float wf = w * (side == 0 ? 1.0f - u : u);              // its share of the force
-      const float wp = h == 0 ? (side == 0 ? 1.0f - u : u) : 0.0f;  // of the position
+      const std::int32_t share_q16 = side == 0 ? 65536 - u_q16 : u_q16;
+      // Its share of the force, and of the position (the best hypothesis').
+      const auto wf =
+          static_cast<std::int32_t>((static_cast<std::int64_t>(w_q16) * share_q16) >> 16);
+      const std::int32_t wp = h == 0 ? share_q16 : 0;
+      total_q16 += wf;
       const ColumnPiece piece = column_piece(t, jj, below, m0);
       if (h == 0 && piece.beyond && (side == 0 ? u < 1.0f : u > 0.0f))
         readout_flags_ |= kFlagBeyondTable;
       if (piece.first < 0) {
+        const float wf_f = fixed::scaled_to_float<16>(wf), wp_f = fixed::scaled_to_float<16>(wp);
         for (int n = 0; n < 2; ++n) {
-          force[n] += wf * piece.force[n];
-          position[n] += wp * piece.position[n];
+          force[n] += wf_f * piece.force[n];
+          if (h == 0) position[n] += wp_f * piece.position[n];
         }
         continue;
       }
       const int slot = piece.first == below - 1 ? 0 : 1;
       quad_used[slot] = true;
       for (int i = 0; i < 3; ++i) {
-        quad_force[slot][i] += wf * static_cast<float>(t.force[jj][piece.first + i]);
-        quad_position[slot][i] += wp * static_cast<float>(t.position[jj][piece.first + i]);
+        quad_force[slot][i] += static_cast<std::int64_t>(wf) * t.force[jj][piece.first + i];
+        if (h == 0)
+          quad_position[slot][i] += static_cast<std::int64_t>(wp) * t.position[jj][piece.first + i];
       }
     }
-    total += w;
   }
   for (int slot = 0; slot < 2; ++slot) {
     if (!quad_used[slot]) continue;
     float basis[3][3];
     lagrange_about(t, below - 1 - slot, m0, basis);
     for (int i = 0; i < 3; ++i) {
+      const float f = kForceScale / 65536.0f * static_cast<float>(quad_force[slot][i]);
+      const float p = kPositionScale / 65536.0f * static_cast<float>(quad_position[slot][i]);
       for (int n = 0; n < 3; ++n) {
-        force[n] += kForceScale * quad_force[slot][i] * basis[i][n];
-        position[n] += kPositionScale * quad_position[slot][i] * basis[i][n];
+        force[n] += f * basis[i][n];
+        position[n] += p * basis[i][n];
       }
     }
   }
+  const float total = static_cast<float>(total_q16) / 65536.0f;
   const float inv_total = total > 0.0f ? 1.0f / total : 0.0f;
   // δ in 1/256 count: coefficients per 1/256 count and its square; force
   // in 2^-20 N, position in 2^-16 mm.
@@ -1441,7 +1481,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   smooth(derived, x, pressed_q8 * (1 << kLineYShift));
   smoothed_ = fixed::scaled_to_float<14>(smoothed_line_);
   const float turn = fixed::scaled_to_float<30>(x);
-  record_levels(t, derived, turn);
+  record_levels(t, derived, x);
   // At most one fit an update: the location fit a new level asks for, or
   // else one pair of the object fit's sweep (docs/sensing.md §4, §7).
   if (heavy_allowed_ && fit_pending_) {

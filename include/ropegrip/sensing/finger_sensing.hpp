@@ -199,7 +199,7 @@ class FingerSensing {
                               std::uint32_t time_us);
   void start_contact(const SensingTables& t, std::int32_t angle_units, std::uint32_t time_us);
   void smooth(const Derived& d, std::int32_t x, std::int32_t y);
-  void record_levels(const SensingTables& t, const Derived& d, float turn);
+  void record_levels(const SensingTables& t, const Derived& d, std::int32_t x);
   bool fit_location(const SensingTables& t);                        // false: nothing to fit
   bool step_object_fit(const SensingTables& t, bool drive_moving);  // true: fitted a pair
   // Before the fit: the onset turns (rotation units) the signal's slope so
@@ -236,14 +236,14 @@ class FingerSensing {
   std::int32_t last_x_ = 0;              // the angle (line units) of the last reading taken
   float smoothed_ = 0.0f;                // the same in counts
   std::int32_t contact_angle_units_ = 0;
-  float last_turn_ = 0.0f;
-  float last_smoothed_ = 0.0f;
-  // Finger angle at which the smoothed signal first crossed each level.
+  std::int32_t last_level_x_ = 0;  // the turn and signal of the last reading (line units)
+  std::int32_t last_smoothed_line_ = 0;
+  // The turn since contact at which the smoothed signal first crossed each level.
   std::uint8_t levels_seen_ = 0;
-  float level_angle_[kMaxLevels] = {};
-  float column_ = 0.0f;              // fitted first-contact position, in column units
-  float first_contact_s_mm_ = 0.0f;  // column_ as an arc length
-  std::uint8_t model_node_ = 0;      // the contact node nearest the model's position, last tick
+  std::int32_t level_turn_[kMaxLevels] = {};  // turn since contact, 2^-30 rad
+  float column_ = 0.0f;                       // fitted first-contact position, in column units
+  float first_contact_s_mm_ = 0.0f;           // column_ as an arc length
+  std::uint8_t model_node_ = 0;  // the contact node nearest the model's position, last tick
   // The best few fits, weighted by their likelihood: the force is their
   // weighted mean where the rope cannot yet tell the location apart.
   static constexpr int kHypotheses = 4;
