@@ -12,14 +12,6 @@ namespace {
 constexpr float kInfinity = std::numeric_limits<float>::infinity();
 // The paper method's mismatch of a node that is no candidate (2^-20 mm).
 constexpr std::uint32_t kNoCandidate = 0xFFFFFFFFu;
-// The paper's law of sines divides by sin(A_bc/2): below this top rotation the
-// node is not yet decided (docs/sensing.md §3).
-constexpr float kPaperMinTurnRad = 0.3f * 3.14159265f / 180.0f;
-// Nor beyond a quarter turn of the top: 2·sin(A/2) stops growing at a half
-// turn and is 0 at a full one, where FD would have no sign or be infinite
-// (a hypothesis that far is no rigid-top reading; the finger's top turns by
-// a few degrees at 10 N).
-constexpr float kPaperMaxTurnRad = 0.5f * 3.14159265f;
 // A location fit this uncertain is flagged as not observable.
 constexpr float kUnobservableSigmaMm = 3.0f;
 // Readings the free baseline needs before an outlier is a spike rather than
@@ -53,6 +45,13 @@ float lerp(float a, float b, float t) {
 }
 
 // Signed difference of two wrapped ADC codes, in (−modulus/2, modulus/2].
+// A force (2^-20 N, >= 0) times a finger's scale (Q24, 0.5 … 2), within
+// the int32 range (2048 N): saturated after the product, not before it.
+std::int32_t scaled_force(std::int64_t force, std::int32_t scale_q24) {
+  const std::int64_t v = (force * scale_q24) >> 24;
+  return v > INT32_MAX ? INT32_MAX : (v < 0 ? 0 : static_cast<std::int32_t>(v));
+}
+
 std::int32_t code_difference(std::uint16_t code, std::uint16_t reference, std::uint16_t modulus) {
   // A code at or beyond the modulus (a 16-bit word from a 12-bit ADC) is the
   // same angle as its remainder.
@@ -252,6 +251,17 @@ const char* to_string(GraspMoment moment) {
   return "unknown";
 }
 
+namespace {
+
+// Angles within ±(2^30 − 1) units (±64 rad; check_tables allows ±3.2):
+// their differences then stay within 32 bits.
+std::int32_t clamp_angle_units(std::int64_t v) {
+  constexpr std::int64_t kLimit = (1 << 30) - 1;
+  return static_cast<std::int32_t>(v > kLimit ? kLimit : (v < -kLimit ? -kLimit : v));
+}
+
+}  // namespace
+
 void DriveTracker::reset() {
   *this = DriveTracker{};
 }
@@ -286,8 +296,9 @@ void DriveTracker::prepare(const SensingTables& t) {
   index_multiplier_ = multiplier < 16777216.0f ? static_cast<std::int32_t>(multiplier + 0.5f) : 0;
   index_shift_ = shift;
   for (int k = 0; k < kMaxLinkagePoints; ++k)
-    angle_table_[k] =
-        k < t.linkage_points ? fixed::to_fixed(t.finger_angle_rad[k], kAngleShift) : 0;
+    angle_table_[k] = k < t.linkage_points
+                          ? clamp_angle_units(fixed::to_fixed(t.finger_angle_rad[k], kAngleShift))
+                          : 0;
 }
 
 float DriveTracker::update(const SensingTables& t, std::int32_t microsteps) {
@@ -323,8 +334,8 @@ float DriveTracker::update(const SensingTables& t, std::int32_t microsteps) {
   if (i > last - 1) i = last - 1;
   const std::int64_t u = k - (static_cast<std::int64_t>(i) << 16);  // |u| <= 1.5 · 2^16
   const std::int64_t a = angle_table_[i - 1], b = angle_table_[i], c = angle_table_[i + 1];
-  angle_units_ = static_cast<std::int32_t>(b + ((u * (c - a)) >> 17) +
-                                           ((((u * u) >> 16) * (c - 2 * b + a)) >> 17));
+  angle_units_ =
+      clamp_angle_units(b + ((u * (c - a)) >> 17) + ((((u * u) >> 16) * (c - 2 * b + a)) >> 17));
   angle_rad_ = fixed::scaled_to_float<kAngleShift>(angle_units_);
   return angle_rad_;
 }
@@ -343,7 +354,7 @@ void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_uni
   wide_ = LineSmoother{};
   narrow_ = LineSmoother{};
   smoothed_line_ = 0;
-  smoothed_slope_q30_ = 0;
+  smoothed_slope_q24_ = 0;
   last_x_ = 0;
   smoothed_ = 0.0f;
   last_level_x_ = 0;
@@ -379,7 +390,9 @@ namespace {
 // The slope's regulariser: 10⁻¹² rad² of spread in x (the float line's
 // before it), in x units² (2^-60 rad²).
 constexpr std::uint64_t kLineSpreadFloor = 1152922;
-constexpr std::int32_t kLineSlopeMax = INT32_MAX;  // slope 2 (2^-14 count per 2^-30 rad)
+// 128 y units per x unit (8.4·10⁶ counts a radian; a step after a long hold
+// can come near it) in Q24.
+constexpr std::int32_t kLineSlopeMax = INT32_MAX;
 
 // A line's reading stays within the y range, ±2^30 (±65536 counts).
 constexpr std::int32_t kLineYLimit = 1 << 30;
@@ -425,30 +438,30 @@ void LineSmoother::add(std::int32_t x, std::int32_t y, std::uint32_t decay_q30) 
   const std::uint64_t num =
       cxy < 0 ? 0 - static_cast<std::uint64_t>(cxy) : static_cast<std::uint64_t>(cxy);
   std::int32_t slope = 0;
-  if (num >= 2 * den) {
-    slope = kLineSlopeMax;  // 2 and above saturate (Q30 range)
+  if ((num >> 7) >= den) {
+    slope = kLineSlopeMax;  // 128 and above saturate (Q24 range)
   } else if (num != 0) {
     // Both normalised (e_d, e_n bits): num32 / den16 has 15–17 significant
-    // bits whatever the slope's size, and slope · 2^30 = quotient ·
-    // 2^(e_n − e_d + 14).
+    // bits whatever the slope's size, and slope · 2^24 = quotient ·
+    // 2^(e_n − e_d + 8).
     const int e_d = 64 - fixed::leading_zeros(den);  // >= 21: the floor
     const int e_n = 64 - fixed::leading_zeros(num);
     const auto den16 = static_cast<std::uint32_t>(den >> (e_d - 16));
     const auto num32 =
         static_cast<std::uint32_t>(e_n >= 32 ? num >> (e_n - 32) : num << (32 - e_n));
     const std::uint32_t quotient = num32 / den16;
-    const int shift = e_n - e_d + 14;  // <= 15 (num < 2 den)
+    const int shift = e_n - e_d + 8;  // <= 15 (num < 128 den)
     const std::uint64_t q = shift >= 0 ? static_cast<std::uint64_t>(quotient) << shift
                                        : (shift > -32 ? quotient >> -shift : 0u);
     slope = q > static_cast<std::uint64_t>(kLineSlopeMax) ? kLineSlopeMax
                                                           : static_cast<std::int32_t>(q);
   }
-  slope_q30 = cxy < 0 ? -slope : slope;
+  slope_q24 = cxy < 0 ? -slope : slope;
 }
 
 std::int32_t LineSmoother::at(std::int32_t x) const {
   const std::int64_t r = static_cast<std::int64_t>(x) - mean_x;
-  return clamp_line_y(mean_y + ((static_cast<std::int64_t>(slope_q30) * r) >> 30));
+  return clamp_line_y(mean_y + ((static_cast<std::int64_t>(slope_q24) * r) >> 24));
 }
 
 float LineSmoother::weight() const {
@@ -460,8 +473,8 @@ float LineSmoother::cxx_rad2() const {
 }
 
 float LineSmoother::slope_counts_per_rad() const {
-  // y units per x unit = 2^-14 count per 2^-30 rad; Q30.
-  return fixed::scaled_to_float<14>(slope_q30);
+  // y units per x unit = 2^-14 count per 2^-30 rad = 2^16 counts a radian; Q24.
+  return fixed::scaled_to_float<8>(slope_q24);
 }
 
 namespace {
@@ -491,9 +504,9 @@ void FingerSensing::smooth(const Derived& d, std::int32_t x, std::int32_t y) {
   // along the combined slope (the same as both lines read at x, to a unit).
   if (wide_.readable()) {
     const std::int64_t predicted =
-        smoothed_line_ + ((static_cast<std::int64_t>(smoothed_slope_q30_) *
+        smoothed_line_ + ((static_cast<std::int64_t>(smoothed_slope_q24_) *
                            (static_cast<std::int64_t>(x) - last_x_)) >>
-                          30);
+                          24);
     const std::int64_t off = static_cast<std::int64_t>(y) - predicted;
     if ((off > d.gate_line || off < -d.gate_line) && outliers_ < 3) {
       ++outliers_;
@@ -504,13 +517,13 @@ void FingerSensing::smooth(const Derived& d, std::int32_t x, std::int32_t y) {
   wide_.add(x, y, d.wide_decay_q30);
   narrow_.add(x, y, d.narrow_decay_q30);
   smoothed_line_ = richardson(narrow_.at(x), wide_.at(x));
-  // Slopes beyond ±2^30 (65,536 counts a radian) saturate: both then fit the
-  // 32-bit Richardson sum.
+  // Slopes beyond ±2^30 in Q24 (4·10⁶ counts a radian) saturate: both then
+  // fit the 32-bit Richardson sum.
   constexpr std::int32_t kSlopeLimit = (1 << 30) - 1;
   const auto limit = [](std::int32_t v) {
     return v > kSlopeLimit ? kSlopeLimit : (v < -kSlopeLimit ? -kSlopeLimit : v);
   };
-  smoothed_slope_q30_ = richardson(limit(narrow_.slope_q30), limit(wide_.slope_q30));
+  smoothed_slope_q24_ = richardson(limit(narrow_.slope_q24), limit(wide_.slope_q24));
   last_x_ = x;
 }
 
@@ -1096,8 +1109,7 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
     std::int32_t force = readout_force_.at(signal);  // 2^-20 N
     if (force < 0) force = 0;
     if (d.force_corrected)  // this finger's own modulus (a per-finger calibration)
-      force = static_cast<std::int32_t>(
-          (static_cast<std::int64_t>(force) * d.force_scale_q24[finger_index_]) >> 24);
+      force = scaled_force(force, d.force_scale_q24[finger_index_]);
     const std::int32_t position = readout_position_.at(signal);  // 2^-16 mm
     e.force_n = fixed::scaled_to_float<20>(force);
     e.position_s_mm = fixed::scaled_to_float<16>(position);
@@ -1200,19 +1212,24 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
 }
 
 void FingerSensing::Derived::prepare(const SensingTables& t) {
-  wide_decay_q30 =
-      static_cast<std::uint32_t>(fixed::to_fixed(1.0f - 1.0f / t.smoothing_readings, 30));
-  narrow_decay_q30 =
-      static_cast<std::uint32_t>(fixed::to_fixed(1.0f - 1.0f / (0.5f * t.smoothing_readings), 30));
+  // Decays within [0, 1) whatever the tables hold (check_tables refuses a
+  // window below 8; the lines assume a gain within (0, 1]).
+  const auto decay = [](float window) {
+    const std::int32_t q = fixed::to_fixed(1.0f - 1.0f / window, 30);
+    return static_cast<std::uint32_t>(q < 0 ? 0 : (q >= (1 << 30) ? (1 << 30) - 1 : q));
+  };
+  wide_decay_q30 = decay(t.smoothing_readings);
+  narrow_decay_q30 = decay(0.5f * t.smoothing_readings);
   gate_counts = 8.0f * t.noise_counts + 6.0f;
   gate_q8 = fixed::to_fixed(gate_counts, 8);
   gate_line = fixed::to_fixed(gate_counts, 14);
   threshold_q8 = fixed::to_fixed(t.detect_threshold_counts, 8);
   release_line = fixed::to_fixed(0.5f * t.detect_threshold_counts, 14);
   rope_mm_per_count = static_cast<float>(t.rope_sign) / t.counts_per_rope_mm;
-  const float spacing = t.node_count > 1 ? (t.nodes[t.node_count - 1].s_mm - t.nodes[0].s_mm) /
-                                               static_cast<float>(t.node_count - 1)
-                                         : 10.0f;
+  const int nodes = t.node_count < kMaxContactNodes ? t.node_count : kMaxContactNodes;
+  const float spacing =
+      nodes > 1 ? (t.nodes[nodes - 1].s_mm - t.nodes[0].s_mm) / static_cast<float>(nodes - 1)
+                : 10.0f;
   inv_spacing_mm = 1.0f / spacing;
   for (int k = 0; k < kMaxLevels; ++k)
     level_line[k] = k < t.level_count ? fixed::to_fixed(t.level_counts[k], 14) : INT32_MAX;
@@ -1241,36 +1258,26 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
              std::sqrt(n.tip_dx_mm_per_n * n.tip_dx_mm_per_n +
                        n.tip_dy_mm_per_n * n.tip_dy_mm_per_n);  // F = k_i9 · s_i9
   }
-  // One shift a map, so that its largest coefficient fits Q30.
+  // A shift a node and map, so that each coefficient fits Q30 (nodes may
+  // differ by orders of magnitude); the tip's two components share one, so
+  // that the chord is one length.
   const auto map = [](const float* per_unit, std::int32_t* out, std::uint8_t* shift) {
-    float largest = 0.0f;
-    for (int i = 0; i < kMaxContactNodes; ++i)
-      largest = std::fabs(per_unit[i]) > largest ? std::fabs(per_unit[i]) : largest;
-    const int s = fixed::fit_shift_q30(largest);
-    *shift = static_cast<std::uint8_t>(s);
-    for (int i = 0; i < kMaxContactNodes; ++i) out[i] = fixed::to_fixed(per_unit[i], s);
+    for (int i = 0; i < kMaxContactNodes; ++i) {
+      const int s = fixed::fit_shift_q30(per_unit[i]);
+      shift[i] = static_cast<std::uint8_t>(s);
+      out[i] = fixed::to_fixed(per_unit[i], s);
+    }
   };
-  map(force, paper_force, &paper_force_shift);
-  map(turn, paper_turn, &paper_turn_shift);
-  float tip[2 * kMaxContactNodes];
+  map(force, paper_force, paper_force_shift);
+  map(turn, paper_turn, paper_turn_shift);
+  map(eq6, paper_eq6, paper_eq6_shift);
   for (int i = 0; i < kMaxContactNodes; ++i) {
-    tip[i] = dx[i];
-    tip[kMaxContactNodes + i] = dy[i];
+    const float larger = std::fabs(dx[i]) > std::fabs(dy[i]) ? dx[i] : dy[i];
+    const int s = fixed::fit_shift_q30(larger);
+    paper_tip_shift[i] = static_cast<std::uint8_t>(s);
+    paper_dx[i] = fixed::to_fixed(dx[i], s);
+    paper_dy[i] = fixed::to_fixed(dy[i], s);
   }
-  std::int32_t tip_out[2 * kMaxContactNodes];
-  const auto map2 = [&](std::uint8_t* shift) {
-    float largest = 0.0f;
-    for (float v : tip) largest = std::fabs(v) > largest ? std::fabs(v) : largest;
-    const int s = fixed::fit_shift_q30(largest);
-    *shift = static_cast<std::uint8_t>(s);
-    for (int i = 0; i < 2 * kMaxContactNodes; ++i) tip_out[i] = fixed::to_fixed(tip[i], s);
-  };
-  map2(&paper_tip_shift);
-  for (int i = 0; i < kMaxContactNodes; ++i) {
-    paper_dx[i] = tip_out[i];
-    paper_dy[i] = tip_out[kMaxContactNodes + i];
-  }
-  map(eq6, paper_eq6, &paper_eq6_shift);
   for (int i = 0; i < kMaxContactNodes; ++i)
     paper_distance[i] = i < t.node_count ? fixed::to_fixed(t.nodes[i].distance_to_tip_mm, 20) : 0;
   tip_x = fixed::to_fixed(t.tip_x_mm, 20);
@@ -1293,8 +1300,12 @@ std::int64_t clamp_magnitude(std::int64_t v, std::int64_t limit) {
   return v > limit ? limit : (v < -limit ? -limit : v);
 }
 
-// The paper's top turns at least 0.3° and less than a quarter turn (above),
-// in 2^-30 rad.
+// The paper's law of sines divides by sin(A_bc/2): below a top rotation of
+// 0.3° the node is not yet decided (docs/sensing.md §3). Nor from a quarter
+// turn: 2·sin(A/2) stops growing at a half turn and is 0 at a full one,
+// where FD would have no sign or be infinite (a hypothesis that far is no
+// rigid-top reading; the finger's top turns by a few degrees at 10 N). In
+// 2^-30 rad.
 constexpr std::int64_t kPaperMinTurnUnits = 5621440;     // 0.3° · 2^30
 constexpr std::int64_t kPaperMaxTurnUnits = 1686629713;  // π/2 · 2^30
 
@@ -1312,17 +1323,18 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, std
   // lengths in 2^-20 mm.
   ContactEstimate& e = out_.paper;
   const std::int32_t m = smoothed_line_;
-  // One node a tick, in turn (docs/sensing.md §3: all twelve on every tick
-  // were half of the M3's sensing update): each node's mismatch
-  // |chord / den − FD| is at most node_count − 1 ticks old.
+  // One node a refresh, in turn (docs/sensing.md §3: all twelve on every
+  // tick were half of the M3's sensing update); a GripperSensing refreshes
+  // one finger an update, so each node's mismatch |chord / den − FD| is at
+  // most 3 · node_count − 1 updates old (node_count − 1 on its own).
   const int count = t.node_count;
   const bool refresh = paper_turn_;
   for (int c = 0; refresh && c < kPaperNodesPerUpdate && c < count; ++c) {
     const int i = paper_cursor_ < count ? paper_cursor_ : 0;
     paper_cursor_ = static_cast<std::uint8_t>(i + 1 < count ? i + 1 : 0);
     paper_mismatch_[i] = kNoCandidate;  // no press, or the top has not turned
-    if (!(map_signal(d.paper_force[i], m, d.paper_force_shift) > 0)) continue;
-    std::int64_t top = map_signal(d.paper_turn[i], m, d.paper_turn_shift) - turn;
+    if (!(map_signal(d.paper_force[i], m, d.paper_force_shift[i]) > 0)) continue;
+    std::int64_t top = map_signal(d.paper_turn[i], m, d.paper_turn_shift[i]) - turn;
     top = top < 0 ? -top : top;
     if (top < kPaperMinTurnUnits || top >= kPaperMaxTurnUnits) continue;
     // The base turns by −turn in the finger frame at moment b: the tip's
@@ -1338,9 +1350,9 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, std
                             30;
     constexpr std::int64_t kLengthLimit = INT32_MAX;  // 2048 mm
     const std::int64_t dx =
-        clamp_magnitude(wx + map_signal(d.paper_dx[i], m, d.paper_tip_shift), kLengthLimit);
+        clamp_magnitude(wx + map_signal(d.paper_dx[i], m, d.paper_tip_shift[i]), kLengthLimit);
     const std::int64_t dy =
-        clamp_magnitude(wy + map_signal(d.paper_dy[i], m, d.paper_tip_shift), kLengthLimit);
+        clamp_magnitude(wy + map_signal(d.paper_dy[i], m, d.paper_tip_shift[i]), kLengthLimit);
     const std::uint32_t chord = fixed::square_root_u64(static_cast<std::uint64_t>(dx * dx) +
                                                        static_cast<std::uint64_t>(dy * dy));
     const std::int32_t den = fixed::two_sin_half_q30(static_cast<std::int32_t>(top));
@@ -1393,10 +1405,11 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, std
     e.confidence = 0.0f;
   }
   const PaperNode& n = t.nodes[paper_node_];
-  std::int64_t force = map_signal(d.paper_eq6[paper_node_], m, d.paper_eq6_shift);  // 2^-20 N
+  std::int64_t force =
+      map_signal(d.paper_eq6[paper_node_], m, d.paper_eq6_shift[paper_node_]);  // 2^-20 N
   force = force > 0 ? (force > INT32_MAX ? INT32_MAX : force) : 0;
   if (d.force_corrected)  // this finger's own modulus (a per-finger calibration)
-    force = (force * d.force_scale_q24[finger_index_]) >> 24;
+    force = scaled_force(force, d.force_scale_q24[finger_index_]);
   e.force_n = fixed::scaled_to_float<20>(static_cast<std::int32_t>(force));
   e.position_s_mm = n.s_mm;
   e.first_contact_s_mm = n.s_mm;
@@ -1419,8 +1432,10 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
     has_first_ = true;
     first_code_ = adc_code;
   }
-  // The code against the first one, in 1/256 count (the baseline is a mean).
-  std::int32_t code = code_difference(adc_code, first_code_, t.adc_modulus) * 256;
+  // The code against the first one, in counts and in 1/256 count (the
+  // baseline is a mean).
+  std::int32_t code_counts = code_difference(adc_code, first_code_, t.adc_modulus);
+  std::int32_t code = code_counts * 256;
   if (!drive.has_moved()) {
     // Moment a: the baseline is the mean of the readings before the drive
     // moves, and the first of them is the reference the wrapped codes are
@@ -1435,13 +1450,24 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
       const bool outlier = baseline_n_ > 0 && (off > derived.gate_q8 || off < -derived.gate_q8);
       if (outlier && baseline_n_ < kBaselineSettleReadings) {
         first_code_ = adc_code;
-        code = 0;
+        code = code_counts = 0;
         baseline_q8_ = 0;
+        baseline_sum_ = 0;
         baseline_n_ = 0;
       }
       if (!outlier || baseline_n_ == 0) {
+        // The mean of the readings so far, rounded to 1/256 count: from
+        // their exact sum (a running mean's truncated steps drift).
         ++baseline_n_;
-        baseline_q8_ += (code - baseline_q8_) / static_cast<std::int32_t>(baseline_n_);
+        baseline_sum_ += code_counts;  // |sum| <= 65535 · 32768 < 2^31
+        const std::uint64_t magnitude =
+            (static_cast<std::uint64_t>(
+                 baseline_sum_ < 0 ? -static_cast<std::int64_t>(baseline_sum_) : baseline_sum_)
+             << 8) +
+            baseline_n_ / 2;
+        const auto mean =
+            static_cast<std::int32_t>(fixed::divide_u64_by_u32(magnitude, baseline_n_));
+        baseline_q8_ = baseline_sum_ < 0 ? -mean : mean;
       }
     }
     out_.rope_counts = fixed::scaled_to_float<8>(code - baseline_q8_);

@@ -137,8 +137,10 @@ TablesCheck check_tables(const SensingTables& t) {
   if (t.completion_readings < 1) return bad("completion_readings");
   // Two lines of W and W/2 readings, each needing a few before it is read.
   if (!finite_in(t.smoothing_readings, 8.0f, 10000.0f)) return bad("smoothing_readings");
-  if (!finite_in(t.tip_x_mm, -1e4f, 1e4f)) return bad("tip_x_mm");
-  if (!finite_in(t.tip_y_mm, 1.0f, 1e4f)) return bad("tip_y_mm");
+  // The paper method works in 2^-20 mm within 32 bits (docs/sensing.md §3):
+  // a finger up to 2 m.
+  if (!finite_in(t.tip_x_mm, -2000.0f, 2000.0f)) return bad("tip_x_mm");
+  if (!finite_in(t.tip_y_mm, 1.0f, 2000.0f)) return bad("tip_y_mm");
   if (t.node_count < 1 || t.node_count > kMaxContactNodes) return bad("node_count");
   if (t.prior_node_index >= t.node_count) return bad("prior_node_index");
   for (int i = 0; i < t.node_count; ++i) {
@@ -146,7 +148,7 @@ TablesCheck check_tables(const SensingTables& t) {
     if (n.node_id < 1) return bad("nodes.node_id", i);
     if (!finite_in(n.s_mm, 0.0f, 1e4f) || (i > 0 && !(n.s_mm > t.nodes[i - 1].s_mm)))
       return bad("nodes.s_mm", i);
-    if (!finite_in(n.distance_to_tip_mm, 0.0f, 1e4f)) return bad("nodes.distance_to_tip_mm", i);
+    if (!finite_in(n.distance_to_tip_mm, 0.0f, 2000.0f)) return bad("nodes.distance_to_tip_mm", i);
     if (!finite_in(n.k_i9_n_per_mm, 1e-6f, 1e6f)) return bad("nodes.k_i9_n_per_mm", i);
     // The paper's method divides by c_L: a node the rope cannot see is refused.
     if (!finite_in(n.rope_mm_per_n, -1e3f, 1e3f) || std::fabs(n.rope_mm_per_n) < 1e-4f)

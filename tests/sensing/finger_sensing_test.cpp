@@ -484,6 +484,56 @@ TEST(FingerSensing, ABadFirstReadingDoesNotSpoilTheBaseline) {
   }
 }
 
+// The free baseline is the readings' mean to 1/256 count: a running mean
+// with truncated integer steps stopped moving once within n/256 count of
+// the readings and drifted toward the midpoint of two codes.
+TEST(FingerSensing, TheFreeBaselineIsTheReadingsMean) {
+  const SensingTables t = synthetic_tables();
+  for (const int period : {2, 3, 7}) {
+    DriveTracker drive;
+    FingerSensing finger;
+    drive.update(t, 0);
+    double sum = 0.0;
+    float rope = 0.0f;
+    std::uint16_t code = 0;
+    for (int k = 0; k < t.baseline_readings; ++k) {
+      code = static_cast<std::uint16_t>(k % period == 0 ? 1001 : 1000);  // mean 1000 + 1/period
+      sum += code;
+      rope = finger.update(t, drive, code, static_cast<std::uint32_t>(k) * 1000u).rope_counts;
+    }
+    const double mean = sum / t.baseline_readings;
+    EXPECT_NEAR(rope, code - mean, 1.0 / 256.0) << "period " << period;
+  }
+}
+
+// The force estimates saturate at the integers' ceiling (2048 N) and never
+// wrap below zero, also when a finger's force scale is above one: a paper
+// node that reads thousands of newtons per millimetre of rope did.
+TEST(GripperSensing, ForcesBeyondTheCeilingSaturateAndStayPositive) {
+  SensingTables t = synthetic_tables();
+  for (int i = 0; i < t.node_count; ++i) t.nodes[i].k_i9_n_per_mm = 1e5f;
+  for (float& c : t.finger_force_correction) c = 0.5f;
+  ASSERT_EQ(check_tables(t).status, TablesStatus::kOk);
+  Stream s;
+  s.slope = 4000.0f;
+  GripperSensing g;
+  std::int32_t microsteps = 0;
+  DriveTracker drive;
+  float largest = 0.0f;
+  for (int k = 0; k < 1400; ++k) {
+    const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
+    const std::uint16_t codes[kFingerCount] = {code, code, code};
+    g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+    for (int i = 0; i < kFingerCount; ++i) {
+      ASSERT_GE(g.finger(i).paper.force_n, 0.0f) << "tick " << k;
+      ASSERT_GE(g.finger(i).model.force_n, 0.0f) << "tick " << k;
+      largest = std::max(largest, g.finger(i).paper.force_n);
+    }
+  }
+  EXPECT_GT(largest, 2047.0f);  // the ceiling was reached
+  EXPECT_LE(largest, 2048.0f);
+}
+
 // The paper method's hypotheses are refused past a quarter turn of the top:
 // a node whose tip turns 3 rad a newton (tables can say so) made 2·sin(A/2)
 // negative and the confidence exp(−mismatch) huge, up to infinite.

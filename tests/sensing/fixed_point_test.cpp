@@ -208,7 +208,7 @@ TEST(LineSmoother, IsAPlainAverageWhileTheAngleHoldsStill) {
     weight += lk;
   }
   EXPECT_NEAR(line.at(5000) / 16384.0, sum / weight, 0.05);
-  EXPECT_EQ(line.slope_q30, 0);
+  EXPECT_EQ(line.slope_q24, 0);
   EXPECT_TRUE(line.readable());
 }
 

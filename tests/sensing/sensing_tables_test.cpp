@@ -146,6 +146,15 @@ TEST(SensingTables, AValidCrcOverInconsistentValuesIsRefusedByField) {
   c = check_tables(t);
   EXPECT_STREQ(c.field, "finger_force_correction");
   EXPECT_EQ(c.index, 1);
+  // The paper method's lengths are integers of 2^-20 mm: a finger up to 2 m.
+  t = blob_tables();
+  t.tip_y_mm = 2500.0f;
+  EXPECT_STREQ(check_tables(t).field, "tip_y_mm");
+  t = blob_tables();
+  t.nodes[2].distance_to_tip_mm = 2001.0f;
+  c = check_tables(t);
+  EXPECT_STREQ(c.field, "nodes.distance_to_tip_mm");
+  EXPECT_EQ(c.index, 2);
 }
 
 TEST(SensingTables, TheConfigsFingerModuliBecomeTheForceCorrections) {

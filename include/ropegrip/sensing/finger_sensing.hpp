@@ -1,8 +1,10 @@
 // Contact detection and force sensing from what the MCU sees: the stepper's
 // microstep count and one angle-sensor ADC code per finger, once per control
 // tick, plus the SensingTables (docs/sensing.md). Runs unchanged on the
-// STM32F103 and on the host: float, no heap, no exceptions, fixed work per
-// update (the column fit is bounded by kMaxColumns × kMaxLevels).
+// STM32F103 and on the host: the per-tick path in integers (fixed_point.hpp),
+// the fits and the table-derived values in float; no heap, no exceptions,
+// fixed work per update (the column fit is bounded by kMaxColumns ×
+// kMaxLevels).
 #pragma once
 
 #include <cstdint>
@@ -122,14 +124,14 @@ class DriveTracker {
 // lag on a straight signal, a plain average while x holds still. In
 // integers (docs/qemu.md §4): x in 2^-30 rad (|x| < 2^30), y in 2^-14
 // counts (|y| < 2^30), the weight in Q8, the gain 1/weight in Q24 and the
-// slope in Q30.
+// slope in Q24.
 struct LineSmoother {
   std::uint32_t weight_q8 = 0;  // Σ decay^age; 0: no reading yet
   std::uint32_t gain_q24 = 0;   // 1 / weight
   std::int32_t mean_x = 0, mean_y = 0;
   std::uint64_t cxx = 0;       // weighted variance of x
   std::int64_t cxy = 0;        // weighted covariance
-  std::int32_t slope_q30 = 0;  // cxy / cxx (regularised), y units per x unit
+  std::int32_t slope_q24 = 0;  // cxy / cxx (regularised), y units per x unit
   // One reading; decay_q30 = 1 − 1/window.
   void add(std::int32_t x, std::int32_t y, std::uint32_t decay_q30);
   std::int32_t at(std::int32_t x) const;
@@ -174,16 +176,18 @@ class FingerSensing {
     // The paper method in integers (estimate_paper): per node, linear maps
     // of the signal (line units) to its force (2^-20 N), its top's turn
     // (2^-30 rad), the tip's displacement (2^-20 mm) and Eq. 6's force
-    // (2^-20 N): value = (coefficient · signal) >> shift, one shift a map.
+    // (2^-20 N): value = (coefficient · signal) >> shift, a shift a node.
     std::int32_t paper_force[kMaxContactNodes] = {};
     std::int32_t paper_turn[kMaxContactNodes] = {};
     std::int32_t paper_dx[kMaxContactNodes] = {};
     std::int32_t paper_dy[kMaxContactNodes] = {};
     std::int32_t paper_eq6[kMaxContactNodes] = {};
-    std::uint8_t paper_force_shift = 0, paper_turn_shift = 0, paper_tip_shift = 0,
-                 paper_eq6_shift = 0;
-    std::int32_t paper_distance[kMaxContactNodes] = {};  // to the tip, 2^-20 mm
-    std::int32_t tip_x = 0, tip_y = 0;                   // 2^-20 mm
+    std::uint8_t paper_force_shift[kMaxContactNodes] = {}, paper_turn_shift[kMaxContactNodes] = {},
+                 paper_tip_shift[kMaxContactNodes] = {}, paper_eq6_shift[kMaxContactNodes] = {};
+    // To the tip, and the tip at rest, in 2^-20 mm (within 2048 mm:
+    // check_tables refuses a finger longer than 2000 mm).
+    std::int32_t paper_distance[kMaxContactNodes] = {};
+    std::int32_t tip_x = 0, tip_y = 0;
     // A mismatch (2^-20 mm) over the node spacing in Q24: (m · c) >> shift.
     std::uint32_t paper_confidence_per_mismatch = 0;
     std::uint8_t paper_confidence_shift = 0;
@@ -221,7 +225,8 @@ class FingerSensing {
   // that a wrapped code stays exact in float).
   bool has_first_ = false;
   std::uint16_t first_code_ = 0;
-  std::int32_t baseline_q8_ = 0;  // 1/256 count
+  std::int32_t baseline_q8_ = 0;   // 1/256 count
+  std::int32_t baseline_sum_ = 0;  // the readings' code differences, counts
   std::uint32_t baseline_n_ = 0;
   std::uint8_t beyond_ = 0;  // consecutive readings beyond the threshold
   std::uint8_t inside_ = 0;  // consecutive readings back inside (release)
@@ -232,7 +237,7 @@ class FingerSensing {
   // combined to cancel their curvature bias (docs/sensing.md §1).
   LineSmoother wide_, narrow_;
   std::int32_t smoothed_line_ = 0;       // sign-corrected (positive when pressed), line units
-  std::int32_t smoothed_slope_q30_ = 0;  // its slope, (4·narrow − wide) / 3, line units
+  std::int32_t smoothed_slope_q24_ = 0;  // its slope, (4·narrow − wide) / 3, line units
   std::int32_t last_x_ = 0;              // the angle (line units) of the last reading taken
   float smoothed_ = 0.0f;                // the same in counts
   std::int32_t contact_angle_units_ = 0;
@@ -298,8 +303,8 @@ class GripperSensing {
  public:
   void reset();
   // reset(), and the tables' derived constants computed now rather than in
-  // the first update (the firmware calls it when it starts a grasp's
-  // baseline or is given new tables, outside the control tick).
+  // the first update, so that no update pays for them (the firmware calls
+  // it when it starts a grasp's baseline or is given new tables).
   void reset(const SensingTables& tables);
   // One control tick: the commanded microstep position and the three codes.
   void update(const SensingTables& tables, std::int32_t microsteps,

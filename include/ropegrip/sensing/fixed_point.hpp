@@ -174,6 +174,12 @@ inline std::uint32_t square_root_u32(std::uint32_t x) {
 
 inline std::uint32_t square_root_u64(std::uint64_t n) {
   if (n >> 32 == 0) return square_root_u32(static_cast<std::uint32_t>(n));
+  if (n >> 62 != 0) {
+    // √n = 2·√(n/4) or one more (r + 1 <= 2^32 − 1: no overflow).
+    std::uint64_t r = static_cast<std::uint64_t>(square_root_u64(n >> 2)) << 1;
+    if ((r + 1) * (r + 1) <= n) ++r;
+    return static_cast<std::uint32_t>(r);
+  }
   // √(n / 4^k) · 2^k from the top 32 (or 31) bits, then one Newton step.
   const int k = (32 - leading_zeros(static_cast<std::uint32_t>(n >> 32)) + 1) / 2;
   std::uint64_t r =
@@ -181,7 +187,7 @@ inline std::uint32_t square_root_u64(std::uint64_t n) {
   if (r > n >> 32) {
     r = (r + divide_u64_by_u32(n, static_cast<std::uint32_t>(r))) / 2;
   } else {
-    r = 0xFFFFFFFFu;  // n within 2^33 of 2^64: √n is 2^32 − 1 or just below
+    r = 0xFFFFFFFFu;  // not reached below 2^62 (√n > n / 2^32 there): a guard
   }
   while (r * r > n) --r;  // at most a few steps: the start was within 2^-15
   while (r < 0xFFFFFFFFu && (r + 1) * (r + 1) <= n) ++r;
