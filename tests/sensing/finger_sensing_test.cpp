@@ -484,6 +484,72 @@ TEST(FingerSensing, ABadFirstReadingDoesNotSpoilTheBaseline) {
   }
 }
 
+// After the fit the read-out is one quadratic a level interval
+// (prepare_readout): on tables whose force and position bend with the
+// signal (the same for every column, so that the hypotheses' weights do not
+// matter), it must read what the tables' own quadratic through the levels
+// a … a+2 gives (quadratic_first: k − 1, or k − 2 at a column's last
+// interval), and straight on past the last level.
+TEST(FingerSensing, TheFittedReadOutIsTheTablesQuadraticInEveryInterval) {
+  SensingTables t = synthetic_tables();
+  const auto force_at = [](float m) { return 0.02f * std::pow(m, 1.4f); };             // N
+  const auto position_at = [](float m) { return 60.0f - 0.03f * std::pow(m, 1.2f); };  // mm
+  for (int j = 0; j < t.column_count; ++j) {
+    for (int k = 0; k < t.level_count; ++k) {
+      t.force[j][k] =
+          static_cast<std::int16_t>(std::lround(force_at(t.level_counts[k]) / kForceScale));
+      t.position[j][k] =
+          static_cast<std::int16_t>(std::lround(position_at(t.level_counts[k]) / kPositionScale));
+    }
+  }
+  ASSERT_EQ(check_tables(t).status, TablesStatus::kOk);
+  const int levels = t.level_count;
+  const auto tabulated = [&](const std::int16_t* v, float scale, float m) {
+    const float* x = t.level_counts;
+    int k = 0;
+    while (k < levels && x[k] <= m) ++k;
+    if (k == 0) return scale * v[0] * m / x[0];
+    if (k == levels) {
+      const float u = (m - x[levels - 2]) / (x[levels - 1] - x[levels - 2]);
+      return scale * (v[levels - 2] + u * (v[levels - 1] - v[levels - 2]));
+    }
+    const int a = std::clamp(k - 1, 0, levels - 3);
+    double sum = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      double basis = 1.0;
+      for (int l = 0; l < 3; ++l)
+        if (l != i) basis *= (m - x[a + l]) / static_cast<double>(x[a + i] - x[a + l]);
+      sum += basis * v[a + i];
+    }
+    return static_cast<float>(scale * sum);
+  };
+  Stream s;
+  s.noise = 0.0f;
+  s.slope = kSlope[1];
+  const StreamRun r = feed(t, s, 3000);
+  int checked = 0, last_interval = 0, beyond = 0;
+  for (const FingerReadout& o : r.readouts) {
+    if (!o.contact || (o.model.flags & kFlagLocationPending) != 0) continue;
+    const float m = o.rope_counts;  // rope_sign = 1
+    const float force = tabulated(t.force[0], kForceScale, m);
+    // The read-out takes the signal in 1/256 count: up to the force's rise
+    // over that step, and the quadratic's rounding.
+    const float step = std::fabs(tabulated(t.force[0], kForceScale, m + 1.0f / 256.0f) - force);
+    ASSERT_NEAR(o.model.force_n, force, step + 1e-4f * force + 1e-5f) << "signal " << m;
+    const float position = tabulated(t.position[0], kPositionScale, m);
+    const bool past = m >= t.level_counts[levels - 1];
+    if (!past) {
+      ASSERT_NEAR(o.model.position_s_mm, position, 2e-3f) << "signal " << m;
+    }
+    ++checked;
+    last_interval += m >= t.level_counts[levels - 2] && !past ? 1 : 0;
+    beyond += past ? 1 : 0;
+  }
+  EXPECT_GT(checked, 1000);
+  EXPECT_GT(last_interval, 20);  // the quadratic through k − 2 … k
+  EXPECT_GT(beyond, 20);
+}
+
 // The free baseline is the readings' mean to 1/256 count: a running mean
 // with truncated integer steps stopped moving once within n/256 count of
 // the readings and drifted toward the midpoint of two codes.
