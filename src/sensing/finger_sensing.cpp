@@ -758,7 +758,7 @@ float object_stiffness_n_per_mm(const ObjectEstimate& e) {
 
 namespace {}  // namespace
 
-bool FingerSensing::fit_location(const SensingTables& t) {
+bool FingerSensing::fit_location(const SensingTables& t, const Derived& derived) {
   // Each column predicts the turn since contact at which every level is
   // reached; the contact angle is an unknown offset. Between columns j and
   // j+1 the prediction is interpolated linearly in u (as the force is), so
@@ -848,7 +848,7 @@ bool FingerSensing::fit_location(const SensingTables& t) {
   fit_levels_ = a < b ? a : b;
   // Expected scatter of a level's angle: the smoothed signal's noise over
   // the slope; the fit's own residual if that is larger.
-  const float sigma_counts = t.noise_counts * std::sqrt(2.0f / t.smoothing_readings) + 0.05f;
+  const float sigma_counts = derived.level_sigma_counts;
   const float wide_slope = std::fabs(wide_.slope_counts_per_rad());
   const float slope = wide_slope > 1.0f ? wide_slope : 1.0f;
   const float sigma_level = sigma_counts / slope;
@@ -862,12 +862,21 @@ bool FingerSensing::fit_location(const SensingTables& t) {
   const float inv_two_var = 1.0f / (2.0f * sigma_phi * sigma_phi);
   for (int h = 0; h < count; ++h) {
     hyp_column_[h] = hyp_column[h];
-    hyp_weight_[h] = std::exp(-(hyp_sse[h] - hyp_sse[0]) * sse_scale * inv_two_var);
+    // exp(−Δsse / 2σ²) in integers (libm's expf costs the M3 hundreds of
+    // instructions; fixed::exp_negative_q30 is within 2·10⁻⁷).
+    const float v = (hyp_sse[h] - hyp_sse[0]) * sse_scale * inv_two_var;
+    const std::int32_t v_q24 = fixed::to_fixed(v > 0.0f ? v : 0.0f, 24);
+    hyp_weight_[h] =
+        fixed::scaled_to_float<30>(fixed::exp_negative_q30(static_cast<std::uint32_t>(v_q24)));
   }
   fit_flags_ = sigma_s_mm_ <= kUnobservableSigmaMm ? kFlagNone : kFlagNotObservable;
   fit_poor_ = fit_chi_ > 5.0f;
   // The model method's confidence changes only here.
-  const float location = std::isfinite(sigma_s_mm_) ? std::exp(-0.5f * sigma_s_mm_) : 0.0f;
+  const float location =
+      std::isfinite(sigma_s_mm_)
+          ? fixed::scaled_to_float<30>(fixed::exp_negative_q30(
+                static_cast<std::uint32_t>(fixed::to_fixed(0.5f * sigma_s_mm_, 24))))
+          : 0.0f;
   const float fit = fit_chi_ > 3.0f ? 3.0f / fit_chi_ : 1.0f;
   fit_confidence_ = location * fit;
   fitted_ = true;
@@ -1221,6 +1230,7 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
   wide_decay_q30 = decay(t.smoothing_readings);
   narrow_decay_q30 = decay(0.5f * t.smoothing_readings);
   gate_counts = 8.0f * t.noise_counts + 6.0f;
+  level_sigma_counts = t.noise_counts * std::sqrt(2.0f / t.smoothing_readings) + 0.05f;
   gate_q8 = fixed::to_fixed(gate_counts, 8);
   gate_line = fixed::to_fixed(gate_counts, 14);
   threshold_q8 = fixed::to_fixed(t.detect_threshold_counts, 8);
@@ -1511,7 +1521,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   // At most one fit an update: the location fit a new level asks for, or
   // else one pair of the object fit's sweep (docs/sensing.md §4, §7).
   if (heavy_allowed_ && fit_pending_) {
-    heavy_used_ = fit_location(t);
+    heavy_used_ = fit_location(t, derived);
     heavy_work_ = heavy_used_ ? FitWork::kLocationFit : FitWork::kNone;
     fit_pending_ = false;
   } else if (heavy_allowed_ && object_turn_) {

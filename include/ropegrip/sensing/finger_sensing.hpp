@@ -165,6 +165,7 @@ class FingerSensing {
     std::uint32_t wide_decay_q30 = 0;            // 1 − 1/W
     std::uint32_t narrow_decay_q30 = 0;          // 1 − 1/(W/2)
     float gate_counts = 0.0f;                    // the glitch gate
+    float level_sigma_counts = 0.0f;             // a smoothed reading's scatter (the fit)
     std::int32_t gate_q8 = 0;                    // the same, 1/256 count
     std::int32_t gate_line = 0;                  // the same, line units (2^-14 count)
     std::int32_t threshold_q8 = 0;               // detect_threshold_counts, 1/256 count
@@ -204,7 +205,7 @@ class FingerSensing {
   void start_contact(const SensingTables& t, std::int32_t angle_units, std::uint32_t time_us);
   void smooth(const Derived& d, std::int32_t x, std::int32_t y);
   void record_levels(const SensingTables& t, const Derived& d, std::int32_t x);
-  bool fit_location(const SensingTables& t);                        // false: nothing to fit
+  bool fit_location(const SensingTables& t, const Derived& d);      // false: nothing to fit
   bool step_object_fit(const SensingTables& t, bool drive_moving);  // true: fitted a pair
   // Before the fit: the onset turns (rotation units) the signal's slope so
   // far allows, and the first-contact position (column units) its value
