@@ -44,7 +44,6 @@ float lerp(float a, float b, float t) {
   return a + (b - a) * t;
 }
 
-// Signed difference of two wrapped ADC codes, in (−modulus/2, modulus/2].
 // A force (2^-20 N, >= 0) times a finger's scale (Q24, 0.5 … 2), within
 // the int32 range (2048 N): saturated after the product, not before it.
 std::int32_t scaled_force(std::int64_t force, std::int32_t scale_q24) {
@@ -52,6 +51,7 @@ std::int32_t scaled_force(std::int64_t force, std::int32_t scale_q24) {
   return v > INT32_MAX ? INT32_MAX : (v < 0 ? 0 : static_cast<std::int32_t>(v));
 }
 
+// Signed difference of two wrapped ADC codes, in (−modulus/2, modulus/2].
 std::int32_t code_difference(std::uint16_t code, std::uint16_t reference, std::uint16_t modulus) {
   // A code at or beyond the modulus (a 16-bit word from a 12-bit ADC) is the
   // same angle as its remainder.
@@ -535,13 +535,15 @@ void FingerSensing::record_levels(const SensingTables& t, const Derived& d, std:
     // The turn where the signal crossed the level, between the last
     // reading's and this one's (in integers: 2^-30 rad).
     std::int32_t a = x;
-    const std::int32_t rise = smoothed_line_ - last_smoothed_line_;
+    // In 64 bits: the combined line may reach ±1.8·10⁹ units.
+    const std::int64_t rise = static_cast<std::int64_t>(smoothed_line_) - last_smoothed_line_;
     if (rise > 0) {
-      std::int32_t part = d.level_line[levels_seen_] - last_smoothed_line_;
+      std::int64_t part =
+          static_cast<std::int64_t>(d.level_line[levels_seen_]) - last_smoothed_line_;
       part = part < 0 ? 0 : (part > rise ? rise : part);
       const std::int64_t step = static_cast<std::int64_t>(x) - last_level_x_;
       const std::uint64_t magnitude =
-          static_cast<std::uint64_t>(step < 0 ? -step : step) * static_cast<std::uint32_t>(part);
+          static_cast<std::uint64_t>(step < 0 ? -step : step) * static_cast<std::uint64_t>(part);
       const auto moved = static_cast<std::int64_t>(
           fixed::divide_u64_by_u32(magnitude, static_cast<std::uint32_t>(rise)));
       a = static_cast<std::int32_t>(last_level_x_ + (step < 0 ? -moved : moved));
@@ -586,7 +588,7 @@ bool fit_object_pair(const SensingTables& t, int j, int n_seen, const std::int32
   const float lever_b0 = t.column_lever_mm_per_n[j], lever_b1 = t.column_lever_mm_per_n[j + 1];
   // In integers (docs/qemu.md §4): e (the surplus turn over column j) and d
   // (column j+1 less j) in fit units, f (the turn per unit of compliance) in
-  // 2^-16 N/mm; the sums exact in 64 bits, n times the centred ones, and
+  // 2^-20 N/mm; the sums exact in 64 bits, n times the centred ones, and
   // only the 2 × 2 solve in float. e and d do not depend on u: their sums
   // once; only f is redone per pass.
   std::int32_t e[kMaxLevels], d[kMaxLevels];
@@ -605,7 +607,7 @@ bool fit_object_pair(const SensingTables& t, int j, int n_seen, const std::int32
   // Back to physical units (rad, N/mm), divided by n: the old float fit's
   // centred sums.
   constexpr float kFitUnitRad = kRotationScale / static_cast<float>(1 << kFitShift);
-  constexpr float kFUnit = 1.0f / 65536.0f;  // N/mm
+  constexpr float kFUnit = 1.0f / 1048576.0f;  // N/mm
   const float inv_n2 = 1.0f / static_cast<float>(n * n);
   const float scale_ee = kFitUnitRad * kFitUnitRad * inv_n2;
   const float cee = static_cast<float>(nn * see - se * se) * scale_ee;
@@ -636,15 +638,17 @@ bool fit_object_pair(const SensingTables& t, int j, int n_seen, const std::int32
           lever_a + ((static_cast<std::int64_t>(force + force_before) * lever_b) >> 20);
       lever = lever < 256 ? 256 : (lever > 256000000 ? 256000000 : lever);
       const std::int32_t df = force - force_before;  // mN, >= 0 along a column
-      // df / 1000 / (lever / 256) N/mm in 2^-16 N/mm: df · 2^24 / (1000 · lever).
+      // df / 1000 / (lever / 256) N/mm in 2^-20 N/mm, rounded: df · 2^28 /
+      // (1000 · lever) (a floor in 2^-16 N/mm biased the compliance by up to
+      // 5 % for long levers).
       const std::uint64_t product = static_cast<std::uint64_t>(lever) * 1000u;
       const auto divisor =
           static_cast<std::uint32_t>(product > 0xFFFFFFFFu ? 0xFFFFFFFFu : product);
       if (df > 0)
         turn_per_compliance +=
-            fixed::divide_u64_by_u32(static_cast<std::uint64_t>(df) << 24, divisor);
+            fixed::divide_u64_by_u32((static_cast<std::uint64_t>(df) << 28) + divisor / 2, divisor);
       force_before = force;
-      const std::int64_t fk = turn_per_compliance;  // < 2^24 (16 N over 1 mm)
+      const std::int64_t fk = turn_per_compliance;  // < 2^25.1 (32.8 N over 1 mm)
       sf += fk;
       sff_i += fk * fk;
       sfe += fk * e[k];
@@ -755,8 +759,6 @@ float object_stiffness_n_per_mm(const ObjectEstimate& e) {
              ? 1.0f / e.compliance_mm_per_n
              : 0.0f;
 }
-
-namespace {}  // namespace
 
 bool FingerSensing::fit_location(const SensingTables& t, const Derived& derived) {
   // Each column predicts the turn since contact at which every level is

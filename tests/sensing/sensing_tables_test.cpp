@@ -151,6 +151,9 @@ TEST(SensingTables, AValidCrcOverInconsistentValuesIsRefusedByField) {
   t.tip_y_mm = 2500.0f;
   EXPECT_STREQ(check_tables(t).field, "tip_y_mm");
   t = blob_tables();
+  t.tip_x_mm = -2500.0f;
+  EXPECT_STREQ(check_tables(t).field, "tip_x_mm");
+  t = blob_tables();
   t.nodes[2].distance_to_tip_mm = 2001.0f;
   c = check_tables(t);
   EXPECT_STREQ(c.field, "nodes.distance_to_tip_mm");
