@@ -162,32 +162,12 @@ void column_response(const SensingTables& t, LevelPoint& lp, int j, float* force
     *position_mm = kPositionScale * (w[0] * p[a] + w[1] * p[a + 1] + w[2] * p[a + 2]);
 }
 
-// The node nearest to s, the lower one of a tie, walking from node `from`
-// (the last answer: the contact moves little from tick to tick). s
-// increases along the nodes (check_tables), so the distance falls, then
-// rises, and the walk ends where it would rise.
-int nearest_node(const SensingTables& t, float s_mm, int from) {
-  if (t.node_count <= 1) return 0;
-  int i = from < t.node_count ? (from > 0 ? from : 0) : t.node_count - 1;
-  float d = std::fabs(t.nodes[i].s_mm - s_mm);
-  while (i > 0) {
-    const float lower = std::fabs(t.nodes[i - 1].s_mm - s_mm);
-    if (lower > d) break;
-    d = lower;
-    --i;
-  }
-  while (i + 1 < t.node_count) {
-    const float upper = std::fabs(t.nodes[i + 1].s_mm - s_mm);
-    if (!(upper < d)) break;
-    d = upper;
-    ++i;
-  }
-  return i;
-}
-
 }  // namespace
 
-// nearest_node in integers: s in 2^-16 mm against the nodes' (Derived).
+// The node nearest to s (2^-16 mm, against the nodes' in Derived), the lower one of a tie, walking
+// from node `from` (the last answer: the contact moves little from tick to tick). s increases along
+// the nodes (check_tables), so the distance falls, then rises, and the walk ends where it would
+// rise.
 int FingerSensing::nearest_node_units(const SensingTables& t, const Derived& d, std::int32_t s,
                                       int from) {
   if (t.node_count <= 1) return 0;
@@ -1217,7 +1197,8 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
   e.force_n = d.force_corrected ? force * d.force_scale[finger_index_] : force;
   e.position_s_mm = position;
   e.first_contact_s_mm = first_contact_s_mm_;
-  model_node_ = static_cast<std::uint8_t>(nearest_node(t, e.position_s_mm, model_node_));
+  model_node_ = static_cast<std::uint8_t>(
+      nearest_node_units(t, d, fixed::to_fixed(e.position_s_mm, 16), model_node_));
   e.node_id = t.nodes[model_node_].node_id;
   e.confidence = 0.0f;
 }
