@@ -138,32 +138,40 @@ Eigen::Vector2d pressing_circle_centre(const model::FingerGeometry& g, double ra
          (1.5 + radius - 0.5) * g.contact_inward_normal;
 }
 
-TEST(CircleContact, FrictionHoldsTheFingerUntilTheCone) {
-  FingerSetup s(2);
+// The finger at rest, pressed by a 40 mm circle with friction μ = 0.5, the
+// contact's circle held where it touches (the friction tests' start).
+struct FrictionPress {
+  FingerSetup s{2};
   const model::FingerGeometry& g = s.design.geometry;
-  CircleContact contact(g, s.mesh, 1.5, 100.0);
-  contact.set_friction(0.5);
+  CircleContact contact{g, s.mesh, 1.5, 100.0};
   const double radius = 40.0;
   const Eigen::Vector2d centre = pressing_circle_centre(g, radius);
-  contact.set_circle(centre, centre, radius);
   const Eigen::VectorXd q = Eigen::VectorXd::Zero(s.frame.dof_count);
-  contact.commit(q);  // the samples inside start sticking
-  const ContactResult stuck = contact.evaluate(q);
+  FrictionPress() {
+    contact.set_friction(0.5);
+    contact.set_circle(centre, centre, radius);
+  }
+};
+
+TEST(CircleContact, FrictionHoldsTheFingerUntilTheCone) {
+  FrictionPress p;
+  p.contact.commit(p.q);  // the samples inside start sticking
+  const ContactResult stuck = p.contact.evaluate(p.q);
   EXPECT_NEAR(stuck.friction_force_n, 0.0, 1e-9);
   // Slide the object 0.001 mm along the flank: sticking, an elastic pull.
-  const Eigen::Vector2d along = g.contact_tangent;
-  contact.set_circle(centre, centre + 0.001 * along, radius);
-  const ContactResult pulled = contact.evaluate(q);
+  const Eigen::Vector2d along = p.g.contact_tangent;
+  p.contact.set_circle(p.centre, p.centre + 0.001 * along, p.radius);
+  const ContactResult pulled = p.contact.evaluate(p.q);
   EXPECT_GT(pulled.friction_force_n, 0.0);
   EXPECT_EQ(pulled.slipping, 0);
   EXPECT_GT(pulled.force_on_finger_n.dot(along), 0.0);  // dragged along with the object
   // While the anchors and cones are fixed (one solve), friction is the
   // gradient of a potential: its tangent is exact.
-  expect_tangent_matches(s.frame, contact, q, 1e-6);
+  expect_tangent_matches(p.s.frame, p.contact, p.q, 1e-6);
   // Slide 1 mm: the anchored samples slip, friction at μ times their last
   // normal force (a sample that came into contact on the way has no anchor yet).
-  contact.set_circle(centre, centre + 1.0 * along, radius);
-  const ContactResult slid = contact.evaluate(q);
+  p.contact.set_circle(p.centre, p.centre + 1.0 * along, p.radius);
+  const ContactResult slid = p.contact.evaluate(p.q);
   EXPECT_GE(slid.slipping, stuck.active_segments - 2);
   EXPECT_LE(slid.friction_force_n, 0.5 * stuck.normal_force_n + 1e-9);
   EXPECT_GE(slid.friction_force_n, 0.85 * 0.5 * stuck.normal_force_n);
@@ -173,28 +181,21 @@ TEST(CircleContact, FrictionHoldsTheFingerUntilTheCone) {
 // (a frictionless commit with no anchor returns at once; with anchors left
 // from a coefficient it must still clear them), and no friction acts after.
 TEST(CircleContact, ACommitAfterFrictionIsTurnedOffForgetsTheAnchors) {
-  FingerSetup s(2);
-  const model::FingerGeometry& g = s.design.geometry;
-  CircleContact contact(g, s.mesh, 1.5, 100.0);
-  contact.set_friction(0.5);
-  const double radius = 40.0;
-  const Eigen::Vector2d centre = pressing_circle_centre(g, radius);
-  contact.set_circle(centre, centre, radius);
-  const Eigen::VectorXd q = Eigen::VectorXd::Zero(s.frame.dof_count);
-  const FrictionCommit anchored = contact.commit(q);
+  FrictionPress p;
+  const FrictionCommit anchored = p.contact.commit(p.q);
   ASSERT_GT(anchored.new_anchors, 0);
-  contact.set_friction(0.0);
-  const FrictionCommit forgot = contact.commit(q);
+  p.contact.set_friction(0.0);
+  const FrictionCommit forgot = p.contact.commit(p.q);
   EXPECT_TRUE(forgot.changed);
   EXPECT_EQ(forgot.anchored, 0);
   // Turned on again, the samples start afresh: new anchors, none slid.
-  contact.set_friction(0.5);
-  contact.set_circle(centre, centre + 0.001 * g.contact_tangent, radius);
-  EXPECT_NEAR(contact.evaluate(q).friction_force_n, 0.0, 1e-12);
-  const FrictionCommit again = contact.commit(q);
+  p.contact.set_friction(0.5);
+  p.contact.set_circle(p.centre, p.centre + 0.001 * p.g.contact_tangent, p.radius);
+  EXPECT_NEAR(p.contact.evaluate(p.q).friction_force_n, 0.0, 1e-12);
+  const FrictionCommit again = p.contact.commit(p.q);
   EXPECT_GT(again.new_anchors, 0);
   EXPECT_EQ(again.anchored, 0);
-  EXPECT_FALSE(contact.commit(q).changed);
+  EXPECT_FALSE(p.contact.commit(p.q).changed);
 }
 
 // The friction term's tangent against central differences of its residual,
