@@ -47,6 +47,7 @@ void BM_SensingUpdatePerTick(benchmark::State& state) {
     for (size_t k = 0; k < r.microsteps.size(); ++k) {
       const std::uint16_t codes[3] = {r.codes[k][0], r.codes[k][1], r.codes[k][2]};
       sensing.update(r.tables, r.microsteps[k], codes, static_cast<std::uint32_t>(k * 1000));
+      sensing.finish_background(r.tables);
       benchmark::DoNotOptimize(sensing.finger(0).model.force_n);
     }
   }

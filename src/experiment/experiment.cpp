@@ -91,6 +91,7 @@ GraspEstimates estimate_grasp(const sensing::SensingTables& tables, const twin::
       codes[i] = static_cast<std::uint16_t>(s.fingers[static_cast<size_t>(i)].adc_code);
     const auto time_us = static_cast<std::uint32_t>(std::llround(s.time_s * 1e6));
     sensing.update(tables, static_cast<std::int32_t>(s.microsteps), codes, time_us);
+    sensing.finish_background(tables);  // as the firmware's ports do (docs/sensing.md §8)
     std::array<EstimateSample, twin::kFingerCount> row;
     for (int i = 0; i < sensing::kFingerCount; ++i) {
       const sensing::FingerReadout& r = sensing.finger(i);

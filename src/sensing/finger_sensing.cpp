@@ -342,6 +342,7 @@ void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_uni
   levels_seen_ = 0;
   fitted_ = false;
   fit_levels_ = 0;
+  ++generation_;  // a background result for the last contact is dropped
   outliers_ = 0;
   column_ = column_of_s(t, t.nodes[t.prior_node_index].s_mm);
   first_contact_s_mm_ = column_s(t, column_);
@@ -357,10 +358,11 @@ void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_uni
   sigma_s_mm_ = 0.0f;
   fit_chi_ = 0.0f;
   fit_confidence_ = 0.0f;
-  readout_below_ = -1;
+  readout_ = Readout{};
+  readout_wanted_ = -1;
   still_ = 0;
   out_.object = ObjectEstimate{};
-  object_pair_ = -1;
+  object_sweep_.next_pair = -1;
   object_swept_levels_ = 0;
   fit_pending_ = false;
 }
@@ -533,8 +535,8 @@ void FingerSensing::record_levels(const SensingTables& t, const Derived& d, std:
   }
   last_level_x_ = x;
   last_smoothed_line_ = smoothed_line_;
-  // The fit itself runs in update(), when this finger may (GripperSensing
-  // lets one finger an update run a fit).
+  // The fit itself runs in update() on a lone finger, in the background
+  // under GripperSensing (docs/sensing.md §8).
   if (crossed && levels_seen_ >= 2) fit_pending_ = true;
 }
 
@@ -669,38 +671,55 @@ bool fit_object_pair(const SensingTables& t, int j, int n_seen, const std::int32
 
 }  // namespace
 
-bool FingerSensing::step_object_fit(const SensingTables& t, bool drive_moving) {
-  // One pair of columns per reading, and only while the drive is still (the
-  // grasp holding or paused): the sweep over every pair costs too much for
-  // one control tick on the MCU, and all the levels are in by then. A new
-  // level starts it again.
-  if (!fitted_ || levels_seen_ < kMinObjectLevels) return false;
-  if (object_pair_ < 0) {
-    if (drive_moving || levels_seen_ == object_swept_levels_) return false;
-    object_pair_ = 0;
-    object_sweep_levels_ = levels_seen_;
-    object_best_sse_ = kInfinity;
-    object_best_ = ObjectEstimate{};
+void ObjectSweep::start(std::uint8_t level_count) {
+  next_pair = 0;
+  levels = level_count;
+  best_var = kInfinity;
+  best = ObjectEstimate{};
+}
+
+bool ObjectSweep::step(const SensingTables& t, const std::int32_t* level_turn) {
+  if (next_pair < 0 || next_pair + 1 >= t.column_count) return true;
+  fit_object_pair(t, next_pair, levels, level_turn, &best_var, &best);
+  return ++next_pair + 1 >= t.column_count;
+}
+
+bool FingerSensing::wants_object_sweep(const SensingTables& t, bool drive_moving) const {
+  // Only while the drive is still (the grasp holding or paused): all the
+  // levels are in by then. A new level asks for it again.
+  (void)t;
+  return out_.contact && fitted_ && levels_seen_ >= kMinObjectLevels && !drive_moving &&
+         levels_seen_ != object_swept_levels_;
+}
+
+void FingerSensing::take_object_sweep(const SensingTables& t, const ObjectSweep& sweep) {
+  if (sweep.levels != levels_seen_) return;  // a level came in meanwhile: swept again
+  if (sweep.best.levels > 0) {
+    out_.object = sweep.best;
+    // The fit is in the nominal finger's newtons; this finger's are 1 + c_i
+    // of them, so its give per newton is 1 / (1 + c_i) of the fit's (once a
+    // sweep; exact for uncalibrated tables).
+    const float scale = 1.0f + t.finger_force_correction[finger_index_];
+    out_.object.compliance_mm_per_n /= scale;
+    out_.object.sigma_mm_per_n /= scale;
   }
-  if (levels_seen_ != object_sweep_levels_) {
-    object_pair_ = -1;
-    return false;
+  object_swept_levels_ = sweep.levels;
+}
+
+void FingerSensing::step_object_fit_now(const SensingTables& t, bool drive_moving) {
+  // A lone finger sweeps a pair an update; a level coming in restarts it.
+  if (object_sweep_.next_pair < 0) {
+    if (!wants_object_sweep(t, drive_moving)) return;
+    object_sweep_.start(levels_seen_);
   }
-  fit_object_pair(t, object_pair_, levels_seen_, level_turn_, &object_best_sse_, &object_best_);
-  if (++object_pair_ + 1 >= t.column_count) {
-    if (object_best_.levels > 0) {
-      out_.object = object_best_;
-      // The fit is in the nominal finger's newtons; this finger's are
-      // 1 + c_i of them, so its give per newton is 1 / (1 + c_i) of the fit's
-      // (once a sweep; exact for uncalibrated tables).
-      const float scale = 1.0f + t.finger_force_correction[finger_index_];
-      out_.object.compliance_mm_per_n /= scale;
-      out_.object.sigma_mm_per_n /= scale;
-    }
-    object_swept_levels_ = object_sweep_levels_;
-    object_pair_ = -1;
+  if (levels_seen_ != object_sweep_.levels) {
+    object_sweep_.next_pair = -1;
+    return;
   }
-  return true;
+  if (object_sweep_.step(t, level_turn_)) {
+    take_object_sweep(t, object_sweep_);
+    object_sweep_.next_pair = -1;
+  }
 }
 
 ObjectEstimate combine_object_estimates(const ObjectEstimate* estimates, int count) {
@@ -740,32 +759,39 @@ float object_stiffness_n_per_mm(const ObjectEstimate& e) {
              : 0.0f;
 }
 
-bool FingerSensing::fit_location(const SensingTables& t, const Derived& derived) {
+bool FingerSensing::wants_location_fit(LocationFitJob* job) {
+  if (!fit_pending_ || !out_.contact) return false;
+  fit_pending_ = false;
+  const int n = levels_seen_;
+  // Past the levels the fitted pair reaches, fewer columns could compete and
+  // the fit would be pushed onto far ones: the location stays as found.
+  if (n < 2 || (fitted_ && n > fit_levels_)) return false;
+  job->levels = static_cast<std::uint8_t>(n);
+  for (int k = 1; k < n; ++k)
+    job->phi[k] = fit_units(static_cast<std::int64_t>(level_turn_[k]) - level_turn_[0]);
+  job->slope_counts_per_rad = std::fabs(wide_.slope_counts_per_rad());
+  job->next_pair = 0;
+  job->best_j = -1;
+  job->best_sse = kInfinity;
+  job->best_u = 0.0f;
+  job->best_spread = 0.0f;
+  job->count = 0;
+  return true;
+}
+
+bool FingerSensing::LocationFitJob::step(const SensingTables& t) {
   // Each column predicts the turn since contact at which every level is
   // reached; the contact angle is an unknown offset. Between columns j and
   // j+1 the prediction is interpolated linearly in u (as the force is), so
   // for each neighbouring pair the best u and offset are a straight-line
-  // least-squares fit in closed form (docs/sensing.md §4).
-  const int n = levels_seen_;
-  // Past the levels the fitted pair reaches, fewer columns could compete and
-  // the fit would be pushed onto far ones: the location stays as found.
-  if (fitted_ && n > fit_levels_) return false;
+  // least-squares fit in closed form (docs/sensing.md §4). One pair a step
+  // (those that do not reach the levels are passed over).
   static_assert(kMaxLevels <= 20, "the fit's 64-bit sums hold at most 20 levels");
   constexpr float kUMax = static_cast<float>(1 << kFitShift);
-  std::int32_t phi[kMaxLevels];
-  for (int k = 1; k < n; ++k)
-    phi[k] = fit_units(static_cast<std::int64_t>(level_turn_[k]) - level_turn_[0]);
+  const int n = levels;
   const std::int64_t nn = n;
-  float best_sse = kInfinity;
-  float best_u = 0.0f;
-  float best_spread = 0.0f;
-  int best_j = -1;
-  // Into local arrays: a level no pair reaches leaves the last fit in place.
-  // The sums of squares below are n / unit² times the physical ones.
-  float hyp_sse[kHypotheses];
-  float hyp_column[kHypotheses];
-  int count = 0;
-  for (int j = 0; j + 1 < t.column_count; ++j) {
+  while (next_pair + 1 < t.column_count) {
+    const int j = next_pair++;
     if (t.column_levels[j] < n || t.column_levels[j + 1] < n) continue;
     // e_k = φ_k − rot_j,k and Δ_k = rot_j+1,k − rot_j,k: fit e = φ₀ + u·Δ.
     // Both shifted by their k = 0 values (the fit does not see a shift).
@@ -814,56 +840,90 @@ bool FingerSensing::fit_location(const SensingTables& t, const Derived& derived)
       best_sse = sse;
       best_u = u;
       best_spread = cdd;
-      best_j = j;
+      best_j = static_cast<std::int8_t>(j);
     }
+    break;
   }
+  return next_pair + 1 < t.column_count;
+}
+
+bool FingerSensing::LocationFitJob::finish(const SensingTables& t, float level_sigma_counts,
+                                           LocationFit* fit) const {
   if (best_j < 0) return false;  // every pair saturates before this level
-  // Back to rad²: e's unit is kRotationScale / 2^kFitShift, Δ's kRotationScale.
+  const int n = levels;
+  // Into the sums' units: the sums of squares are n / unit² times the
+  // physical ones. Back to rad²: e's unit is kRotationScale / 2^kFitShift,
+  // Δ's kRotationScale.
   const float inv_n = 1.0f / static_cast<float>(n);
   const float e_unit = kRotationScale / static_cast<float>(1 << kFitShift);
   const float sse_scale = e_unit * e_unit * inv_n;
-  best_sse *= sse_scale;
-  best_spread *= kRotationScale * kRotationScale * inv_n;
-  column_ = static_cast<float>(best_j) + best_u;
-  first_contact_s_mm_ = column_s(t, column_);
+  const float sse = best_sse * sse_scale;
+  const float spread = best_spread * kRotationScale * kRotationScale * inv_n;
+  fit->column = static_cast<float>(best_j) + best_u;
+  fit->first_contact_s_mm = column_s(t, fit->column);
   const std::uint8_t a = t.column_levels[best_j], b = t.column_levels[best_j + 1];
-  fit_levels_ = a < b ? a : b;
+  fit->fit_levels = a < b ? a : b;
   // Expected scatter of a level's angle: the smoothed signal's noise over
   // the slope; the fit's own residual if that is larger.
-  const float sigma_counts = derived.level_sigma_counts;
-  const float wide_slope = std::fabs(wide_.slope_counts_per_rad());
-  const float slope = wide_slope > 1.0f ? wide_slope : 1.0f;
-  const float sigma_level = sigma_counts / slope;
+  const float slope = slope_counts_per_rad > 1.0f ? slope_counts_per_rad : 1.0f;
+  const float sigma_level = level_sigma_counts / slope;
   const float dof = n > 2 ? static_cast<float>(n - 2) : 1.0f;
-  const float residual = std::sqrt((best_sse > 0.0f ? best_sse : 0.0f) / dof);
-  fit_chi_ = residual / sigma_level;
+  const float residual = std::sqrt((sse > 0.0f ? sse : 0.0f) / dof);
+  fit->chi = residual / sigma_level;
   const float sigma_phi = residual > sigma_level ? residual : sigma_level;
   const float spacing = t.column_s_mm[best_j + 1] - t.column_s_mm[best_j];
-  sigma_s_mm_ = best_spread > 0.0f ? spacing * sigma_phi / std::sqrt(best_spread) : kInfinity;
-  hypotheses_ = static_cast<std::uint8_t>(count);
+  fit->sigma_s_mm = spread > 0.0f ? spacing * sigma_phi / std::sqrt(spread) : kInfinity;
+  fit->hypotheses.count = count;
   const float inv_two_var = 1.0f / (2.0f * sigma_phi * sigma_phi);
   for (int h = 0; h < count; ++h) {
-    hyp_column_[h] = hyp_column[h];
+    fit->hypotheses.column[h] = hyp_column[h];
     // exp(−Δsse / 2σ²) in integers (libm's expf costs the M3 hundreds of
     // instructions; fixed::exp_negative_q30 is within 2·10⁻⁷).
     const float v = (hyp_sse[h] - hyp_sse[0]) * sse_scale * inv_two_var;
     const std::int32_t v_q24 = fixed::to_fixed(v > 0.0f ? v : 0.0f, 24);
-    hyp_weight_[h] =
+    fit->hypotheses.weight[h] =
         fixed::scaled_to_float<30>(fixed::exp_negative_q30(static_cast<std::uint32_t>(v_q24)));
   }
-  fit_flags_ = sigma_s_mm_ <= kUnobservableSigmaMm ? kFlagNone : kFlagNotObservable;
-  fit_poor_ = fit_chi_ > 5.0f;
-  // The model method's confidence changes only here.
+  fit->flags = fit->sigma_s_mm <= kUnobservableSigmaMm ? kFlagNone : kFlagNotObservable;
+  fit->poor = fit->chi > 5.0f;
+  // The model method's confidence changes only with a fit.
   const float location =
-      std::isfinite(sigma_s_mm_)
+      std::isfinite(fit->sigma_s_mm)
           ? fixed::scaled_to_float<30>(fixed::exp_negative_q30(
-                static_cast<std::uint32_t>(fixed::to_fixed(0.5f * sigma_s_mm_, 24))))
+                static_cast<std::uint32_t>(fixed::to_fixed(0.5f * fit->sigma_s_mm, 24))))
           : 0.0f;
-  const float fit = fit_chi_ > 3.0f ? 3.0f / fit_chi_ : 1.0f;
-  fit_confidence_ = location * fit;
-  fitted_ = true;
-  readout_below_ = -1;
+  const float fit_factor = fit->chi > 3.0f ? 3.0f / fit->chi : 1.0f;
+  fit->confidence = location * fit_factor;
   return true;
+}
+
+void FingerSensing::take_location_fit(const LocationFit& fit) {
+  column_ = fit.column;
+  first_contact_s_mm_ = fit.first_contact_s_mm;
+  fit_levels_ = fit.fit_levels;
+  fit_chi_ = fit.chi;
+  sigma_s_mm_ = fit.sigma_s_mm;
+  hypotheses_ = fit.hypotheses;
+  fit_flags_ = fit.flags;
+  fit_poor_ = fit.poor;
+  fit_confidence_ = fit.confidence;
+  fitted_ = true;
+}
+
+void FingerSensing::take_readout(const Readout& readout) {
+  readout_ = readout;
+  if (readout_wanted_ == readout.below) readout_wanted_ = -1;
+}
+
+void FingerSensing::fit_location_now(const SensingTables& t, const Derived& d) {
+  LocationFitJob job;
+  if (!wants_location_fit(&job)) return;
+  while (job.step(t)) {
+  }
+  LocationFit fit;
+  if (!job.finish(t, d.level_sigma_counts, &fit)) return;
+  take_location_fit(fit);
+  readout_.below = -1;  // built for the new hypotheses by the read-out
 }
 
 namespace {
@@ -938,14 +998,15 @@ void lagrange_about(const SensingTables& t, int a, float m0, float (*basis)[3]) 
 
 }  // namespace
 
-void FingerSensing::prepare_readout(const SensingTables& t, const Derived& d, int below) {
+void FingerSensing::build_readout(const SensingTables& t, const Derived& d,
+                                  const FitHypotheses& hypotheses, int below, Readout* readout) {
   // Between two levels every hypothesis' pair of columns keeps its branch,
   // so their likelihood-weighted force is one quadratic in the signal there
   // and the best one's position another: built here, once a level (and
   // after a fit), read every tick in integers.
-  readout_below_ = static_cast<std::int8_t>(below);
+  readout->below = static_cast<std::int8_t>(below);
   const float m0 = below == 0 ? 0.0f : t.level_counts[below - 1];
-  readout_start_line_ = below == 0 ? 0 : d.level_line[below - 1];
+  readout->start_line = below == 0 ? 0 : d.level_line[below - 1];
   // The interval's width in 1/256 count (the last one is open: every column
   // is past its table there, so both are straight lines).
   const float width = below == 0 ? t.level_counts[0]
@@ -957,11 +1018,11 @@ void FingerSensing::prepare_readout(const SensingTables& t, const Derived& d, in
   std::int64_t quad_force[2][3] = {}, quad_position[2][3] = {};
   bool quad_used[2] = {false, false};
   std::int64_t total_q16 = 0;
-  readout_flags_ = kFlagNone;
-  for (int h = 0; h < hypotheses_; ++h) {
-    const float w = hyp_weight_[h];
+  readout->flags = kFlagNone;
+  for (int h = 0; h < hypotheses.count; ++h) {
+    const float w = hypotheses.weight[h];
     if (h > 0 && w < 1e-3f) break;  // sorted: the rest weigh even less
-    const float c = clampf(hyp_column_[h], 0.0f, static_cast<float>(t.column_count - 1));
+    const float c = clampf(hypotheses.column[h], 0.0f, static_cast<float>(t.column_count - 1));
     int j = static_cast<int>(c);
     if (j >= t.column_count - 1) j = t.column_count - 2;
     const float u = c - static_cast<float>(j);
@@ -977,7 +1038,7 @@ void FingerSensing::prepare_readout(const SensingTables& t, const Derived& d, in
       total_q16 += wf;
       const ColumnPiece piece = column_piece(t, jj, below, m0);
       if (h == 0 && piece.beyond && (side == 0 ? u < 1.0f : u > 0.0f))
-        readout_flags_ |= kFlagBeyondTable;
+        readout->flags |= kFlagBeyondTable;
       if (piece.first < 0) {
         const float wf_f = fixed::scaled_to_float<16>(wf), wp_f = fixed::scaled_to_float<16>(wp);
         for (int n = 0; n < 2; ++n) {
@@ -1015,10 +1076,11 @@ void FingerSensing::prepare_readout(const SensingTables& t, const Derived& d, in
   constexpr float kPerQ8 = 1.0f / 256.0f, kPerQ8Squared = 1.0f / 65536.0f;
   constexpr float kForceUnits = 1048576.0f, kPositionUnits = 65536.0f;
   const float d_max = width * 256.0f;
-  readout_force_ = fixed::build_quadratic(
+  readout->width_q8 = static_cast<std::int32_t>(d_max);
+  readout->force = fixed::build_quadratic(
       kForceUnits * force[0] * inv_total, kForceUnits * force[1] * inv_total * kPerQ8,
       kForceUnits * force[2] * inv_total * kPerQ8Squared, d_max);
-  readout_position_ =
+  readout->position =
       fixed::build_quadratic(kPositionUnits * position[0], kPositionUnits * position[1] * kPerQ8,
                              kPositionUnits * position[2] * kPerQ8Squared, d_max);
 }
@@ -1086,28 +1148,43 @@ bool FingerSensing::onset_window(const SensingTables& t, OnsetWindow* window) co
   return true;
 }
 
+int FingerSensing::signal_interval(const SensingTables& t, const Derived& d) const {
+  int below = readout_.below < 0 ? 0 : readout_.below;
+  while (below < t.level_count && smoothed_line_ >= d.level_line[below]) ++below;
+  while (below > 0 && smoothed_line_ < d.level_line[below - 1]) --below;
+  return below;
+}
+
 void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
   ContactEstimate& e = out_.model;
   if (fitted_) {
-    // After the fit, in integers: the interval's quadratics (prepare_readout
+    // After the fit, in integers: the interval's quadratics (build_readout
     // when the signal has moved to another interval).
-    int below = readout_below_ < 0 ? 0 : readout_below_;
-    while (below < t.level_count && smoothed_line_ >= d.level_line[below]) ++below;
-    while (below > 0 && smoothed_line_ < d.level_line[below - 1]) --below;
-    if (below != readout_below_) prepare_readout(t, d, below);
-    std::int32_t signal = (smoothed_line_ - readout_start_line_) >> (14 - 8);  // 1/256 count
-    if (signal < 0) signal = 0;                      // below the first level
-    std::int32_t force = readout_force_.at(signal);  // 2^-20 N
+    const int below = signal_interval(t, d);
+    if (below == readout_.below) {
+      readout_wanted_ = -1;
+    } else if (background_ && readout_.below >= 0) {
+      // The background builds it (GripperSensing); until it is in, the
+      // last interval's read-out, held within that interval.
+      readout_wanted_ = static_cast<std::int8_t>(below);
+    } else {
+      build_readout(t, d, hypotheses_, below, &readout_);
+      readout_wanted_ = -1;
+    }
+    std::int32_t signal = (smoothed_line_ - readout_.start_line) >> (14 - 8);  // 1/256 count
+    if (signal < 0) signal = 0;  // below the first level
+    if (signal > readout_.width_q8) signal = readout_.width_q8;
+    std::int32_t force = readout_.force.at(signal);  // 2^-20 N
     if (force < 0) force = 0;
     if (d.force_corrected)  // this finger's own modulus (a per-finger calibration)
       force = scaled_force(force, d.force_scale_q24[finger_index_]);
-    const std::int32_t position = readout_position_.at(signal);  // 2^-16 mm
+    const std::int32_t position = readout_.position.at(signal);  // 2^-16 mm
     e.force_n = fixed::scaled_to_float<20>(force);
     e.position_s_mm = fixed::scaled_to_float<16>(position);
     e.first_contact_s_mm = first_contact_s_mm_;
     model_node_ = static_cast<std::uint8_t>(nearest_node_units(t, d, position, model_node_));
     e.node_id = t.nodes[model_node_].node_id;
-    e.flags = readout_flags_ | fit_flags_;
+    e.flags = readout_.flags | fit_flags_;
     if (levels_seen_ >= 3 && fit_poor_) e.flags |= kFlagPoorFit;
     e.confidence = fit_confidence_;
     return;
@@ -1419,8 +1496,6 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const DriveTr
 const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived& derived,
                                            const DriveTracker& drive, std::uint16_t adc_code,
                                            std::uint32_t time_us) {
-  heavy_used_ = false;
-  heavy_work_ = FitWork::kNone;
   if (!has_first_) {
     has_first_ = true;
     first_code_ = adc_code;
@@ -1501,15 +1576,15 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   smoothed_ = fixed::scaled_to_float<14>(smoothed_line_);
   const float turn = fixed::scaled_to_float<30>(x);
   record_levels(t, derived, x);
-  // At most one fit an update: the location fit a new level asks for, or
+  // A lone finger fits here: the location fit a new level asks for, or
   // else one pair of the object fit's sweep (docs/sensing.md §4, §7).
-  if (heavy_allowed_ && fit_pending_) {
-    heavy_used_ = fit_location(t, derived);
-    heavy_work_ = heavy_used_ ? FitWork::kLocationFit : FitWork::kNone;
-    fit_pending_ = false;
-  } else if (heavy_allowed_ && object_turn_) {
-    heavy_used_ = step_object_fit(t, drive.moving());
-    heavy_work_ = heavy_used_ ? FitWork::kObjectPair : FitWork::kNone;
+  // GripperSensing runs both in the background (§8).
+  if (!background_) {
+    if (fit_pending_) {
+      fit_location_now(t, derived);
+    } else {
+      step_object_fit_now(t, drive.moving());
+    }
   }
   out_.rope_counts = t.rope_sign < 0 ? -smoothed_ : smoothed_;
   out_.turn_since_contact_rad = turn;
@@ -1532,6 +1607,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
       out_.paper = ContactEstimate{};
       out_.object = ObjectEstimate{};
       fit_pending_ = false;
+      ++generation_;
       inside_ = 0;
     }
   } else {
@@ -1540,14 +1616,29 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   return out_;
 }
 
+const char* to_string(FitWork work) {
+  switch (work) {
+    case FitWork::kNone:
+      return "none";
+    case FitWork::kLocationFit:
+      return "location fit";
+    case FitWork::kReadout:
+      return "read-out";
+    case FitWork::kObjectSweep:
+      return "object sweep";
+  }
+  return "?";
+}
+
 void GripperSensing::reset() {
   drive_.reset();
   for (FingerSensing& f : fingers_) f.reset();
   derived_for_ = nullptr;
   object_turn_ = 0;
   paper_turn_ = 0;
-  fit_waiting_ = false;
-  last_fit_work_ = FitWork::kNone;
+  updates_ = 0;
+  fit_job_ = FitJob{};
+  sweep_job_ = SweepJob{};
 }
 
 void GripperSensing::reset(const SensingTables& tables) {
@@ -1562,34 +1653,142 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
   if (derived_for_ != &tables) {
     derived_.prepare(tables);
     derived_for_ = &tables;
+    fit_job_ = FitJob{};  // asked for on other tables
+    sweep_job_ = SweepJob{};
   }
+  ++updates_;
+  if (fit_job_.work != FitWork::kNone || sweep_job_.busy) take_results(tables);
   drive_.update(tables, microsteps);
-  // One fit an update over the three fingers: several fitting in one tick
-  // would add up their costs (docs/sensing.md §4). A fit a finger could not
-  // run waits for the next update, which runs no object-fit step (one
-  // finger's successive levels are tens of ticks apart, so a fit waits a
-  // tick or two); the
-  // fingers take turns at the object fit's sweep, one pair a turn.
-  object_turn_ = static_cast<std::uint8_t>(object_turn_ + 1 < kFingerCount ? object_turn_ + 1 : 0);
   // The paper method's node refresh, one finger an update in turn
   // (docs/sensing.md §3): a node's mismatch is at most 3 · node_count − 1
   // updates old.
   paper_turn_ = static_cast<std::uint8_t>(paper_turn_ + 1 < kFingerCount ? paper_turn_ + 1 : 0);
-  const bool waiting = fit_waiting_;
-  fit_waiting_ = false;
-  bool free = true;
-  last_fit_work_ = FitWork::kNone;
+  bool contact = false;
   for (int i = 0; i < kFingerCount; ++i) {
     FingerSensing& f = fingers_[i];
-    f.object_turn_ = i == object_turn_ && !waiting;
+    f.background_ = true;
     f.paper_turn_ = i == paper_turn_;
-    f.heavy_allowed_ = free;
     f.finger_index_ = static_cast<std::uint8_t>(i);
     f.update(tables, derived_, drive_, adc_codes[i], time_us);
-    free = free && !f.heavy_used_;
-    if (f.heavy_used_) last_fit_work_ = f.heavy_work_;
-    fit_waiting_ = fit_waiting_ || f.fit_pending_;
+    contact = contact || f.out_.contact;
   }
+  if (contact) ask_for_work(tables);  // every job is for a finger in contact
+}
+
+void GripperSensing::take_results(const SensingTables& tables) {
+  // A result is taken in at its due update exactly, whenever the background
+  // finished it (docs/sensing.md §8); one not finished by then is taken at
+  // the first update after it finishes, and counted.
+  FitJob& job = fit_job_;
+  if (job.work != FitWork::kNone && updates_ >= job.due) {
+    if (!job.done) {
+      if (updates_ == job.due) ++late_results_;
+    } else {
+      FingerSensing& f = fingers_[job.finger];
+      if (f.generation_ == job.generation) {
+        if (job.work == FitWork::kReadout) {
+          f.take_readout(job.readout);
+        } else if (job.fitted) {
+          f.take_location_fit(job.fit);
+          f.take_readout(job.readout);
+        }
+      }
+      job.work = FitWork::kNone;
+    }
+  }
+  SweepJob& sweep = sweep_job_;
+  if (sweep.busy && updates_ >= sweep.due) {
+    if (!sweep.done) {
+      if (updates_ == sweep.due) ++late_results_;
+    } else {
+      FingerSensing& f = fingers_[sweep.finger];
+      if (f.generation_ == sweep.generation) f.take_object_sweep(tables, sweep.sweep);
+      sweep.busy = false;
+    }
+  }
+}
+
+void GripperSensing::ask_for_work(const SensingTables& tables) {
+  // One location fit or read-out at a time: a fit a new level asks for
+  // first (the fingers in order), then a read-out for an interval the
+  // signal has moved into. Each finger's levels are tens of ticks apart, so
+  // a fit waits at most a few updates for another finger's.
+  FitJob& job = fit_job_;
+  if (job.work == FitWork::kNone) {
+    for (int i = 0; i < kFingerCount; ++i) {
+      FingerSensing& f = fingers_[i];
+      if (!f.wants_location_fit(&job.location)) continue;
+      job.work = FitWork::kLocationFit;
+      job.finger = static_cast<std::uint8_t>(i);
+      job.below = static_cast<std::int8_t>(f.signal_interval(tables, derived_));
+      break;
+    }
+    for (int i = 0; i < kFingerCount && job.work == FitWork::kNone; ++i) {
+      FingerSensing& f = fingers_[i];
+      if (!f.out_.contact || !f.fitted_ || f.readout_wanted_ < 0) continue;
+      job.work = FitWork::kReadout;
+      job.finger = static_cast<std::uint8_t>(i);
+      job.below = f.readout_wanted_;
+      job.hypotheses = f.hypotheses_;
+    }
+    if (job.work != FitWork::kNone) {
+      job.generation = fingers_[job.finger].generation_;
+      job.due = updates_ + kFitLatencyUpdates;
+      job.pairs_done = job.work != FitWork::kLocationFit;
+      job.done = false;
+      job.fitted = false;
+    }
+  }
+  // The object sweeps, one finger at a time in turn.
+  SweepJob& sweep = sweep_job_;
+  for (int n = 0, i = object_turn_; n < kFingerCount && !sweep.busy;
+       ++n, i = i + 1 < kFingerCount ? i + 1 : 0) {
+    FingerSensing& f = fingers_[i];
+    if (!f.wants_object_sweep(tables, drive_.moving())) continue;
+    sweep.busy = true;
+    sweep.done = false;
+    sweep.finger = static_cast<std::uint8_t>(i);
+    sweep.generation = f.generation_;
+    sweep.due = updates_ + kObjectSweepLatencyUpdates;
+    for (int k = 0; k < f.levels_seen_; ++k) sweep.level_turn[k] = f.level_turn_[k];
+    sweep.sweep.start(f.levels_seen_);
+    object_turn_ = static_cast<std::uint8_t>(i + 1 < kFingerCount ? i + 1 : 0);
+  }
+}
+
+BackgroundStep GripperSensing::background_step(const SensingTables& tables) {
+  BackgroundStep step;
+  if (derived_for_ != &tables) return step;  // the jobs are for the tables of the updates
+  FitJob& job = fit_job_;
+  if (job.work != FitWork::kNone && !job.done) {
+    step.work = job.work;
+    if (!job.pairs_done) {
+      job.pairs_done = !job.location.step(tables);
+      return step;
+    }
+    if (job.work == FitWork::kLocationFit) {
+      job.fitted = job.location.finish(tables, derived_.level_sigma_counts, &job.fit);
+      if (job.fitted)
+        FingerSensing::build_readout(tables, derived_, job.fit.hypotheses, job.below, &job.readout);
+    } else {
+      FingerSensing::build_readout(tables, derived_, job.hypotheses, job.below, &job.readout);
+    }
+    job.done = true;
+    step.finished = true;
+    return step;
+  }
+  SweepJob& sweep = sweep_job_;
+  if (sweep.busy && !sweep.done) {
+    step.work = FitWork::kObjectSweep;
+    sweep.done = sweep.sweep.step(tables, sweep.level_turn);
+    step.finished = sweep.done;
+  }
+  return step;
+}
+
+bool GripperSensing::background_waiting() const {
+  return (fit_job_.work != FitWork::kNone && !fit_job_.done) ||
+         (sweep_job_.busy && !sweep_job_.done);
 }
 
 }  // namespace ropegrip::sensing

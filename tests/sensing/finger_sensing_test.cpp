@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <random>
 
@@ -590,6 +591,7 @@ TEST(GripperSensing, ForcesBeyondTheCeilingSaturateAndStayPositive) {
     const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
     const std::uint16_t codes[kFingerCount] = {code, code, code};
     g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+    g.finish_background(t);
     for (int i = 0; i < kFingerCount; ++i) {
       ASSERT_GE(g.finger(i).paper.force_n, 0.0f) << "tick " << k;
       ASSERT_GE(g.finger(i).model.force_n, 0.0f) << "tick " << k;
@@ -629,83 +631,190 @@ TEST(FingerSensing, WhilePendingThePositionIsTheNearestColumns) {
   EXPECT_GT(o.model.position_s_mm, 15.0f);
 }
 
-// Three fingers on the same stream cross every level in the same tick, and
-// GripperSensing lets one of them fit an update (docs/sensing.md §4): the
-// first finger fits at once and reads what a lone finger reads, the others'
-// fits wait a tick or two. Each finger is still updated exactly once a tick:
-// its smoothed signal is the lone finger's at every tick.
-TEST(GripperSensing, OneFitAnUpdateAndEveryFingerUpdatedOnceATick) {
+// How a test runs GripperSensing's background work after each update.
+enum class Background {
+  kAll,          // all of it, as the SIL and the QEMU image do
+  kEverySecond,  // all of it, but only after every second update (within kFitLatencyUpdates)
+  kOneStep,      // one step an update (a board far too busy): results come late
+};
+
+struct GripperRun {
+  std::vector<std::array<FingerReadout, kFingerCount>> readouts;
+  int jobs[4] = {};  // finished, by FitWork
+  std::uint32_t late = 0;
+};
+
+GripperRun run_gripper(const SensingTables& t, const Stream& s, int ticks, Background mode) {
+  GripperSensing g;
+  GripperRun r;
+  std::int32_t microsteps = 0;
+  DriveTracker drive;
+  const auto step = [&] {
+    const BackgroundStep b = g.background_step(t);
+    if (b.finished) ++r.jobs[static_cast<int>(b.work)];
+    return b.work != FitWork::kNone;
+  };
+  for (int k = 0; k < ticks; ++k) {
+    const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
+    const std::uint16_t codes[kFingerCount] = {code, code, code};
+    g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+    if (mode == Background::kAll || (mode == Background::kEverySecond && k % 2 == 1)) {
+      while (step()) {
+      }
+    } else if (mode == Background::kOneStep) {
+      step();
+    }
+    r.readouts.push_back({g.finger(0), g.finger(1), g.finger(2)});
+  }
+  r.late = g.late_results();
+  return r;
+}
+
+SensingTables tables_with_levers() {
   SensingTables t = synthetic_tables();
   for (int j = 0; j < t.column_count; ++j) {  // levers, so that the object fit runs
     t.column_lever_mm[j] = 60.0f;
     t.column_lever_mm_per_n[j] = 0.5f;
   }
+  return t;
+}
+
+// Three fingers on the same stream cross every level in the same tick.
+// GripperSensing runs their fits in the background, one at a time, and
+// takes each result in kFitLatencyUpdates after it asked for it
+// (docs/sensing.md §8): the fingers read what a lone finger (which fits in
+// its update) reads, but for a few ticks at each level. Each finger is
+// still updated exactly once a tick: its smoothed signal is the lone
+// finger's at every tick.
+TEST(GripperSensing, TheFitsRunInTheBackgroundAndReadAsALoneFingersDo) {
+  const SensingTables t = tables_with_levers();
   Stream s;
   s.noise = 0.0f;
   s.stop_after = 1100;
   const StreamRun lone = feed(t, s, 1400);
-  GripperSensing g;
-  std::int32_t microsteps = 0;
-  DriveTracker drive;
-  // A finger whose fit waits: its estimate's flags or its force (more than
-  // 1 %) differ from the lone finger's.
+  const GripperRun g = run_gripper(t, s, 1400, Background::kAll);
+  // A finger whose fit is not in yet: its estimate's flags or its force
+  // (more than 1 %) differ from the lone finger's.
   int late_ticks = 0;
-  int location_fits = 0, object_pairs = 0;  // as the update reports its heavy work
   for (int k = 0; k < 1400; ++k) {
-    const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
-    const std::uint16_t codes[kFingerCount] = {code, code, code};
-    g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
-    location_fits += g.last_fit_work() == FitWork::kLocationFit ? 1 : 0;
-    object_pairs += g.last_fit_work() == FitWork::kObjectPair ? 1 : 0;
-    if (!g.finger(0).contact) {
-      ASSERT_EQ(g.last_fit_work(), FitWork::kNone) << "tick " << k;
-    }
     const FingerReadout& ref = lone.readouts[static_cast<size_t>(k)];
-    ASSERT_EQ(g.finger(0).model.force_n, ref.model.force_n) << "tick " << k;
     bool late = false;
     for (int i = 0; i < kFingerCount; ++i) {
-      ASSERT_EQ(g.finger(i).rope_counts, ref.rope_counts) << "tick " << k << " finger " << i;
-      ASSERT_EQ(g.finger(i).contact, ref.contact) << "tick " << k << " finger " << i;
-      late = late || g.finger(i).model.flags != ref.model.flags ||
-             std::fabs(g.finger(i).model.force_n - ref.model.force_n) >
-                 0.01f * std::fabs(ref.model.force_n);
+      const FingerReadout& o = g.readouts[static_cast<size_t>(k)][static_cast<size_t>(i)];
+      ASSERT_EQ(o.rope_counts, ref.rope_counts) << "tick " << k << " finger " << i;
+      ASSERT_EQ(o.contact, ref.contact) << "tick " << k << " finger " << i;
+      late = late || o.model.flags != ref.model.flags ||
+             std::fabs(o.model.force_n - ref.model.force_n) > 0.01f * std::fabs(ref.model.force_n);
     }
     late_ticks += late ? 1 : 0;
   }
   // Each finger fits at its levels (a level or more each time), and sweeps
-  // every pair of columns at least once while holding.
-  EXPECT_GE(location_fits, kFingerCount * 2);
-  EXPECT_LE(location_fits, kFingerCount * (t.level_count - 1));
-  EXPECT_GE(object_pairs, kFingerCount * (t.column_count - 1));
-  // Only the ticks a fit waits, a few at each of the levels.
-  EXPECT_LT(late_ticks, 2 * t.level_count);
-  EXPECT_GT(late_ticks, 0) << "the fits of fingers 2 and 3 should wait";
-  for (int i = 1; i < kFingerCount; ++i) {
-    EXPECT_NEAR(g.finger(i).model.force_n, lone.readouts.back().model.force_n,
-                1e-3f * lone.readouts.back().model.force_n)
-        << i;
-    EXPECT_NEAR(g.finger(i).model.position_s_mm, lone.readouts.back().model.position_s_mm, 0.01f)
-        << i;
-  }
-  // The object fit's sweeps, taken in turn and around the waiting fits,
-  // still finish during the hold, on the same levels as the lone finger's.
-  const ObjectEstimate& alone = lone.readouts.back().object;
-  ASSERT_GT(alone.levels, 0);
+  // the pairs of columns at least once while holding.
+  EXPECT_GE(g.jobs[static_cast<int>(FitWork::kLocationFit)], kFingerCount * 2);
+  EXPECT_LE(g.jobs[static_cast<int>(FitWork::kLocationFit)], kFingerCount * (t.level_count - 1));
+  EXPECT_GE(g.jobs[static_cast<int>(FitWork::kObjectSweep)], kFingerCount);
+  EXPECT_EQ(g.late, 0u);
+  // Only the ticks a fit is on its way, a few at each of the levels.
+  EXPECT_LT(late_ticks, 4 * static_cast<int>(kFitLatencyUpdates) * t.level_count);
+  EXPECT_GT(late_ticks, 0) << "the fits should come in some updates after their level";
+  const FingerReadout& last = lone.readouts.back();
   for (int i = 0; i < kFingerCount; ++i) {
-    EXPECT_EQ(g.finger(i).object.levels, alone.levels) << i;
-    EXPECT_EQ(g.finger(i).object.compliance_mm_per_n, alone.compliance_mm_per_n) << i;
+    const FingerReadout& o = g.readouts.back()[static_cast<size_t>(i)];
+    EXPECT_NEAR(o.model.force_n, last.model.force_n, 1e-3f * last.model.force_n) << i;
+    EXPECT_NEAR(o.model.position_s_mm, last.model.position_s_mm, 0.01f) << i;
+    // The same sweep on the same levels: the same estimate.
+    ASSERT_GT(last.object.levels, 0);
+    EXPECT_EQ(o.object.levels, last.object.levels) << i;
+    EXPECT_EQ(o.object.compliance_mm_per_n, last.object.compliance_mm_per_n) << i;
   }
+}
+
+// A result is taken in at its due update, not when the background finished
+// it: the SIL (all of it after each update) and a board that gets to it
+// later, but in time, read the same bit for bit. A board that cannot keep
+// up takes them late, counts them, and loses none.
+TEST(GripperSensing, ResultsComeInAtTheirDueUpdateWhenTheBackgroundRan) {
+  const SensingTables t = tables_with_levers();
+  Stream s;
+  s.stop_after = 1100;
+  const GripperRun all = run_gripper(t, s, 1400, Background::kAll);
+  const GripperRun later = run_gripper(t, s, 1400, Background::kEverySecond);
+  EXPECT_EQ(all.late, 0u);
+  EXPECT_EQ(later.late, 0u);
+  for (size_t k = 0; k < all.readouts.size(); ++k) {
+    for (size_t i = 0; i < kFingerCount; ++i) {
+      const FingerReadout& x = all.readouts[k][i];
+      const FingerReadout& y = later.readouts[k][i];
+      ASSERT_EQ(y.model.force_n, x.model.force_n) << "tick " << k << " finger " << i;
+      ASSERT_EQ(y.model.position_s_mm, x.model.position_s_mm) << "tick " << k;
+      ASSERT_EQ(y.model.flags, x.model.flags) << "tick " << k;
+      ASSERT_EQ(y.model.confidence, x.model.confidence) << "tick " << k;
+      ASSERT_EQ(y.object.compliance_mm_per_n, x.object.compliance_mm_per_n) << "tick " << k;
+    }
+  }
+  for (int w = 1; w < 4; ++w) EXPECT_EQ(later.jobs[w], all.jobs[w]) << to_string(FitWork(w));
+  const GripperRun starved = run_gripper(t, s, 1400, Background::kOneStep);
+  EXPECT_GT(starved.late, 0u);
+  EXPECT_GE(starved.jobs[static_cast<int>(FitWork::kLocationFit)], kFingerCount * 2);
+  for (size_t i = 0; i < kFingerCount; ++i) {
+    const FingerReadout& x = all.readouts.back()[i];
+    const FingerReadout& y = starved.readouts.back()[i];
+    EXPECT_NE(y.model.flags & kFlagLocationPending, kFlagLocationPending) << i;
+    EXPECT_NEAR(y.model.force_n, x.model.force_n, 0.02f * x.model.force_n) << i;
+  }
+}
+
+// A result for a contact that has ended is dropped: the fit a level of the
+// first contact asked for, run only once a second contact has begun (a
+// board that fell far behind), must not land on the second one, which has
+// not reached two levels yet.
+TEST(GripperSensing, AResultForAnEndedContactIsDropped) {
+  const SensingTables t = synthetic_tables();
+  GripperSensing g;
+  DriveTracker drive;
+  std::int32_t microsteps = 0;
+  int contacts = 0;
+  bool was_contact = false;
+  int checked = 0;
+  for (int k = 0; k < 2600; ++k) {
+    // Still, closing past three levels, opening until released, closing again.
+    const int step = k < 300 ? 0 : (k < 1000 ? 4 : (k < 1300 ? -4 : 4));
+    microsteps += step;
+    drive.update(t, microsteps);
+    const float turn = drive.finger_angle_rad() - 0.05f;
+    const float counts = turn > 0.0f ? kSlope[1] * turn : 0.0f;
+    const auto code = static_cast<std::uint16_t>(std::round(2048.3f + counts));
+    const std::uint16_t codes[kFingerCount] = {code, code, code};
+    g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+    const FingerReadout& o = g.finger(0);
+    if (o.contact && !was_contact) {
+      ++contacts;
+      if (contacts == 2) {
+        // The first contact's fit has waited past its update all along.
+        ASSERT_GT(g.late_results(), 0u);
+        g.finish_background(t);
+      }
+    }
+    was_contact = o.contact;
+    if (contacts == 2) {
+      if (o.contact && o.rope_counts < t.level_counts[1] - 0.5f) {  // below its second level
+        ASSERT_NE(o.model.flags & kFlagLocationPending, 0) << "tick " << k;
+        ++checked;
+      }
+      g.finish_background(t);
+    }
+  }
+  EXPECT_EQ(contacts, 2);
+  EXPECT_GT(checked, 10);
+  // The second contact's own fits came in later.
+  EXPECT_EQ(g.finger(0).model.flags & kFlagLocationPending, 0);
 }
 
 // A per-finger calibration's scales (1 + tables.finger_force_correction)
 // multiply each finger's force, both methods, divide its object's give per
 // newton, and change nothing else.
 TEST(GripperSensing, EachFingersForceScaleMultipliesItsForcesOnly) {
-  SensingTables plain = synthetic_tables();
-  for (int j = 0; j < plain.column_count; ++j) {  // levers, so that the object fit runs
-    plain.column_lever_mm[j] = 60.0f;
-    plain.column_lever_mm_per_n[j] = 0.5f;
-  }
+  SensingTables plain = tables_with_levers();
   SensingTables scaled = plain;
   const float correction[kFingerCount] = {0.0f, 0.25f, -0.2f};
   float scale[kFingerCount];
@@ -724,6 +833,8 @@ TEST(GripperSensing, EachFingersForceScaleMultipliesItsForcesOnly) {
     const std::uint16_t codes[kFingerCount] = {code, code, code};
     a.update(plain, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
     b.update(scaled, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+    a.finish_background(plain);
+    b.finish_background(scaled);
     for (int i = 0; i < kFingerCount; ++i) {
       const FingerReadout& x = a.finger(i);
       const FingerReadout& y = b.finger(i);

@@ -3,8 +3,9 @@
 // tick, plus the SensingTables (docs/sensing.md). Runs unchanged on the
 // STM32F103 and on the host: the per-tick path in integers (fixed_point.hpp),
 // the fits and the table-derived values in float; no heap, no exceptions,
-// fixed work per update (the column fit is bounded by kMaxColumns ×
-// kMaxLevels).
+// bounded work per update. GripperSensing runs the fits as background work
+// beside the tick, in bounded steps, and takes their results in at a fixed
+// later update (docs/sensing.md §8).
 #pragma once
 
 #include <cstdint>
@@ -144,9 +145,46 @@ struct LineSmoother {
 
 class GripperSensing;
 
-// The heavy work an update ran besides the per-tick read-out (at most one
-// over the three fingers; docs/sensing.md §4, §7): for the cost reports.
-enum class FitWork : std::uint8_t { kNone = 0, kLocationFit, kObjectPair };
+// The sensing's background work (docs/sensing.md §8), by kind: for the
+// cost reports.
+enum class FitWork : std::uint8_t { kNone = 0, kLocationFit, kReadout, kObjectSweep };
+const char* to_string(FitWork work);
+
+// What one GripperSensing::background_step ran.
+struct BackgroundStep {
+  FitWork work = FitWork::kNone;  // kNone: nothing was waiting
+  bool finished = false;          // the step finished its job
+};
+
+// Updates from the update that asks for a background job to the one that
+// takes its result in: the same in the SIL, under QEMU and on the board,
+// so that all three compute the same bit for bit (docs/sensing.md §8). A
+// location fit (about 60 k instructions, in steps of at most 15 k) has two
+// ticks' spare time on the STM32F103; an object sweep (39 pairs of 12 k) 32.
+inline constexpr std::uint32_t kFitLatencyUpdates = 2;
+inline constexpr std::uint32_t kObjectSweepLatencyUpdates = 32;
+
+// Up to this many fits (best first), weighted by their likelihood: the
+// force is their weighted mean where the rope cannot yet tell the location
+// apart.
+inline constexpr int kHypotheses = 4;
+struct FitHypotheses {
+  std::uint8_t count = 0;
+  float column[kHypotheses] = {};
+  float weight[kHypotheses] = {};
+};
+
+// The object fit's sweep over the column pairs (docs/sensing.md §7): one
+// pair a step over the first `levels` level turns.
+struct ObjectSweep {
+  std::int8_t next_pair = -1;  // −1: none running
+  std::uint8_t levels = 0;
+  float best_var = 0.0f;
+  ObjectEstimate best;
+  void start(std::uint8_t level_count);
+  // One pair; true when it was the last.
+  bool step(const SensingTables& t, const std::int32_t* level_turn);
+};
 
 class FingerSensing {
  public:
@@ -157,6 +195,43 @@ class FingerSensing {
 
  private:
   friend class GripperSensing;
+  // The model read-out after the fit on one interval between levels: force
+  // (2^-20 N) and position (2^-16 mm) as quadratics in the signal, in 1/256
+  // count from the lower level.
+  struct Readout {
+    std::int8_t below = -1;  // levels below the signal it is for (−1: none)
+    std::int32_t start_line = 0;
+    std::int32_t width_q8 = 0;  // the interval's width: the read-out stays within it
+    fixed::IntegerQuadratic force, position;
+    std::uint8_t flags = kFlagNone;
+  };
+  // A location fit's result.
+  struct LocationFit {
+    float column = 0.0f;  // first-contact position, column units
+    float first_contact_s_mm = 0.0f;
+    std::uint8_t fit_levels = 0;  // levels the fitted pair of columns reaches
+    float chi = 0.0f, sigma_s_mm = 0.0f, confidence = 0.0f;
+    FitHypotheses hypotheses;
+    std::uint8_t flags = kFlagNone;  // not observable
+    bool poor = false;               // χ > 5
+  };
+  // The location fit over the column pairs, a pair a step, on its own copy
+  // of what it reads (the tick goes on while it runs).
+  struct LocationFitJob {
+    std::uint8_t levels = 0;
+    std::int32_t phi[kMaxLevels] = {};  // level turns since level 0, fit units
+    float slope_counts_per_rad = 0.0f;  // |the wide line's slope| when asked
+    std::int8_t next_pair = 0;
+    std::int8_t best_j = -1;
+    float best_sse = 0.0f, best_u = 0.0f, best_spread = 0.0f;
+    std::uint8_t count = 0;
+    float hyp_sse[kHypotheses] = {};
+    float hyp_column[kHypotheses] = {};
+    // One pair; false when every pair has been fitted.
+    bool step(const SensingTables& t);
+    // The result from the pairs; false if no pair reaches the levels.
+    bool finish(const SensingTables& t, float level_sigma_counts, LocationFit* fit) const;
+  };
   // Values derived from the tables alone, used on every tick in contact: the
   // smoothers' decays and the paper method's per-node constants (no division
   // on the tick). GripperSensing keeps one for all fingers; a FingerSensing
@@ -205,8 +280,16 @@ class FingerSensing {
   void start_contact(const SensingTables& t, std::int32_t angle_units, std::uint32_t time_us);
   void smooth(const Derived& d, std::int32_t x, std::int32_t y);
   void record_levels(const SensingTables& t, const Derived& d, std::int32_t x);
-  bool fit_location(const SensingTables& t, const Derived& d);      // false: nothing to fit
-  bool step_object_fit(const SensingTables& t, bool drive_moving);  // true: fitted a pair
+  // Whether a new level asks for a location fit now; if so, *job is set up.
+  bool wants_location_fit(LocationFitJob* job);
+  void take_location_fit(const LocationFit& fit);
+  void take_readout(const Readout& readout);
+  // Whether the object fit wants a sweep now (fitted, the drive still, new levels).
+  bool wants_object_sweep(const SensingTables& t, bool drive_moving) const;
+  void take_object_sweep(const SensingTables& t, const ObjectSweep& sweep);
+  // On a lone finger: the fits run in its update, at once.
+  void fit_location_now(const SensingTables& t, const Derived& d);
+  void step_object_fit_now(const SensingTables& t, bool drive_moving);
   // Before the fit: the onset turns (rotation units) the signal's slope so
   // far allows, and the first-contact position (column units) its value
   // alone gives; false while the line is too short to have a slope.
@@ -216,9 +299,12 @@ class FingerSensing {
     bool second = false;  // the turns are those from level 0 to level 1
   };
   bool onset_window(const SensingTables& t, OnsetWindow* window) const;
+  // The interval between levels the smoothed signal is in (levels below it).
+  int signal_interval(const SensingTables& t, const Derived& d) const;
   void estimate_model(const SensingTables& t, const Derived& d);
   static int nearest_node_units(const SensingTables& t, const Derived& d, std::int32_t s, int from);
-  void prepare_readout(const SensingTables& t, const Derived& d, int below);
+  static void build_readout(const SensingTables& t, const Derived& d, const FitHypotheses& h,
+                            int below, Readout* readout);
   void estimate_paper(const SensingTables& t, const Derived& d, std::int32_t turn);
 
   FingerReadout out_;
@@ -250,38 +336,27 @@ class FingerSensing {
   float column_ = 0.0f;                       // fitted first-contact position, in column units
   float first_contact_s_mm_ = 0.0f;           // column_ as an arc length
   std::uint8_t model_node_ = 0;  // the contact node nearest the model's position, last tick
-  // The best few fits, weighted by their likelihood: the force is their
-  // weighted mean where the rope cannot yet tell the location apart.
-  static constexpr int kHypotheses = 4;
-  std::uint8_t hypotheses_ = 0;
+  FitHypotheses hypotheses_;
   std::uint8_t fit_levels_ = 0;  // levels the fitted pair of columns reaches
-  float hyp_column_[kHypotheses] = {};
-  float hyp_weight_[kHypotheses] = {};
   float sigma_s_mm_ = 0.0f;
   float fit_chi_ = 0.0f;
   float fit_confidence_ = 0.0f;         // the model method's confidence, from the last fit
   std::uint8_t fit_flags_ = kFlagNone;  // from the last fit: not observable
   bool fit_poor_ = false;               // the last fit's χ > 5 (flagged from the third level)
-  // The model read-out after the fit between two levels: force (2^-20 N)
-  // and position (2^-16 mm) are quadratics in the signal there, in 1/256
-  // count from the lower level (cleared by a fit or a contact).
-  std::int8_t readout_below_ = -1;  // levels below the signal it is for (−1: none)
-  std::int32_t readout_start_line_ = 0;
-  fixed::IntegerQuadratic readout_force_, readout_position_;
-  std::uint8_t readout_flags_ = kFlagNone;
+  // The model read-out after the fit (below −1: none; cleared by a contact).
+  Readout readout_;
+  std::int8_t readout_wanted_ = -1;  // the interval the signal is in, if readout_ is not for it
   bool fitted_ = false;
-  // The object fit's sweep over the column pairs (docs/sensing.md §7).
-  bool object_turn_ = true;    // may step the object fit now (GripperSensing: fingers in turn)
-  bool fit_pending_ = false;   // a new level asks for the location fit
-  bool heavy_allowed_ = true;  // may run a fit this update (GripperSensing: one finger an update)
-  bool heavy_used_ = false;    // ran one this update
-  FitWork heavy_work_ = FitWork::kNone;   // which
-  std::int8_t object_pair_ = -1;          // next pair to fit; −1: no sweep running
-  std::uint8_t object_sweep_levels_ = 0;  // levels the running sweep is for
+  // GripperSensing runs this finger's fits in the background (else they run
+  // in the update).
+  bool background_ = false;
+  // Counts contacts and releases: a background result for an earlier one is
+  // dropped.
+  std::uint8_t generation_ = 0;
+  bool fit_pending_ = false;              // a new level asks for the location fit
+  ObjectSweep object_sweep_;              // a lone finger's sweep, a pair an update
   std::uint8_t object_swept_levels_ = 0;  // levels of the last finished sweep
-  float object_best_sse_ = 0.0f;
-  ObjectEstimate object_best_;
-  std::uint8_t paper_node_ = 0;  // index into tables.nodes
+  std::uint8_t paper_node_ = 0;           // index into tables.nodes
   // Each node's |FD − its distance to the tip| (mm) at its last refresh, the
   // paper method's node choice; infinite: no candidate (no press, or the
   // top has not turned yet). Refreshed one node a tick, in turn.
@@ -312,10 +387,25 @@ class GripperSensing {
               const std::uint16_t (&adc_codes)[kFingerCount], std::uint32_t time_us);
   const FingerReadout& finger(int i) const { return fingers_[i].readout(); }
   const DriveTracker& drive() const { return drive_; }
-  // What the last update ran besides the read-outs.
-  FitWork last_fit_work() const { return last_fit_work_; }
+  // Background work (docs/sensing.md §8): one bounded step of the waiting
+  // job (a location fit's pair, its finish with the read-out, a read-out,
+  // an object sweep's pair; at most about 15 k instructions on the M3);
+  // work == kNone when none waits. Call it in the tick's spare time; the
+  // SIL, the QEMU image and the host tools run it until none waits after
+  // every update.
+  BackgroundStep background_step(const SensingTables& tables);
+  void finish_background(const SensingTables& tables) {
+    while (background_step(tables).work != FitWork::kNone) {
+    }
+  }
+  bool background_waiting() const;
+  // Results an update had to wait for past their update (the board was
+  // too busy to finish them in time: never in the SIL or under QEMU).
+  std::uint32_t late_results() const { return late_results_; }
 
  private:
+  void take_results(const SensingTables& tables);
+  void ask_for_work(const SensingTables& tables);
   DriveTracker drive_;
   FingerSensing fingers_[kFingerCount];
   // Derived from *derived_for_ (reset() forgets it: tables replaced in place).
@@ -323,8 +413,28 @@ class GripperSensing {
   FingerSensing::Derived derived_;
   std::uint8_t object_turn_ = 0;  // the finger whose turn it is at the object fit
   std::uint8_t paper_turn_ = 0;   // the finger whose turn it is at the paper refresh
-  bool fit_waiting_ = false;      // a finger's location fit waits for this update
-  FitWork last_fit_work_ = FitWork::kNone;
+  std::uint32_t updates_ = 0;
+  std::uint32_t late_results_ = 0;
+  // One location fit or read-out at a time, for one finger.
+  struct FitJob {
+    FitWork work = FitWork::kNone;  // kNone: free
+    std::uint8_t finger = 0, generation = 0;
+    bool pairs_done = false, done = false, fitted = false;
+    std::uint32_t due = 0;     // the update that takes the result in
+    std::int8_t below = 0;     // the interval the read-out is built for
+    FitHypotheses hypotheses;  // a read-out's (a fit's come from the fit)
+    FingerSensing::LocationFitJob location;
+    FingerSensing::LocationFit fit;
+    FingerSensing::Readout readout;
+  } fit_job_;
+  // One object sweep at a time, on its own copy of the level turns.
+  struct SweepJob {
+    bool busy = false, done = false;
+    std::uint8_t finger = 0, generation = 0;
+    std::uint32_t due = 0;
+    std::int32_t level_turn[kMaxLevels] = {};
+    ObjectSweep sweep;
+  } sweep_job_;
 };
 
 }  // namespace ropegrip::sensing

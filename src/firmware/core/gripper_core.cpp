@@ -221,6 +221,20 @@ bool GripperCore::supervise(std::uint32_t now) {
 }
 
 void GripperCore::tick() {
+  control_tick();
+  while (background_step().work != sensing::FitWork::kNone) {
+  }
+}
+
+sensing::BackgroundStep GripperCore::background_step() {
+  if (!booted_ || tables_ == nullptr) return {};
+  if (probe_ != nullptr) probe_->before_background();
+  const sensing::BackgroundStep step = sensing_.background_step(*tables_);
+  if (probe_ != nullptr) probe_->after_background(step);
+  return step;
+}
+
+void GripperCore::control_tick() {
   if (!booted_) return;
   hal_.kick_watchdog();
   ++ticks_;

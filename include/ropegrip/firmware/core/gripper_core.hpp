@@ -107,13 +107,16 @@ constexpr std::int32_t homing_search_microsteps(const CoreParams& p) {
 
 enum class CommandResult : std::uint8_t { kOk = 0, kBadValue = 1, kWrongState = 2 };
 
-// Optional: brackets every sensing update (GripperSensing::update) so that a
-// port can time it (the QEMU port counts its instructions with SysTick).
-// Not owned; no calls while none is set.
+// Optional: brackets every sensing update (GripperSensing::update) and
+// every step of the sensing's background work so that a port can time them
+// (the QEMU port counts their instructions with SysTick). Not owned; no
+// calls while none is set.
 class SensingProbe {
  public:
   virtual void before_sensing() = 0;
   virtual void after_sensing() = 0;
+  virtual void before_background() {}
+  virtual void after_background(const sensing::BackgroundStep& step) { (void)step; }
 
  protected:
   ~SensingProbe() = default;
@@ -128,8 +131,16 @@ class GripperCore {
   // or the safe state with fault events.
   void boot(const sensing::SensingTables& tables);
   // One control tick: kick the watchdog, read the ADC, supervise, run the
-  // sensing and the state machine, command the drive.
+  // sensing and the state machine, command the drive; then the sensing's
+  // background work until none waits (the SIL, the QEMU image, the tests:
+  // docs/sensing.md §8).
   void tick();
+  // The control tick alone; the STM32 loop runs background_step() in the
+  // tick's spare time.
+  void control_tick();
+  // One bounded step of the sensing's background work (work == kNone: none
+  // waits).
+  sensing::BackgroundStep background_step();
 
   // Only from idle. kToStepTarget: close to target (1 … max travel) and
   // hold. kToForceLimit: close (target ≤ 0: max travel) until the mean

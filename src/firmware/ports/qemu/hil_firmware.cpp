@@ -42,6 +42,11 @@ void HilFirmware::run_tick() {
     core_.boot(tables_);
     booted_ = true;
   }
+  // The control tick, then all of the sensing's background work before the
+  // answer: its results are due at a fixed later update (docs/sensing.md
+  // §8), so the image computes what the SIL does bit for bit; and the host
+  // sends nothing while the image works, so no UART interrupt falls into a
+  // measured window.
   core_.tick();
   ++ticks_;
   const std::uint32_t now = hal_.now_us();

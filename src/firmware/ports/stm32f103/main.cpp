@@ -1,6 +1,7 @@
 // The STM32F103 image: bring the board up, pick the sensing tables, boot
 // the core, then one loop. The SysTick handler only counts ticks; the loop
-// runs core.tick() + link.after_tick() once per tick and link.poll() in
+// runs core.control_tick() + link.after_tick() once per tick, link.poll()
+// and the sensing's background work (bounded steps, docs/sensing.md §8) in
 // between, so the core, the link and the table store live in one context
 // (no locks). Only the UART ring and the tick count cross from handlers.
 #include <cstdint>
@@ -49,6 +50,17 @@ ClockTree bring_up_clocks() {
   return compute_clock_tree(kClockHsi8);  // a failed attempt leaves the reset clock
 }
 
+// The sensing's fits in the tick's spare time, a step at a time (at most
+// about 15 k instructions, 0.3 ms: a tick or a byte waits at most that
+// long), until a tick or a byte is due; their results are due some updates
+// later (docs/sensing.md §8). Not inlined: main's frame stays small.
+__attribute__((noinline)) void run_background(core::GripperCore& gripper, const UsartPort& serial,
+                                              std::uint32_t done) {
+  while (g_ticks == done && !serial.rx_pending() &&
+         gripper.background_step().work != sensing::FitWork::kNone) {
+  }
+}
+
 }  // namespace
 
 namespace ropegrip::firmware::stm32f103 {
@@ -65,6 +77,7 @@ struct Diagnostics {
   // Updated about once a second:
   std::uint32_t missed_ticks = 0;   // ticks the loop was too busy to take
   std::uint32_t step_overruns = 0;  // STEP bursts that found the last one running
+  std::uint32_t late_fits = 0;      // sensing results the background did not finish in time
   UsartCounters uart;               // receive overflows/errors, dropped frames
   std::uint32_t stack_peak_bytes = 0;
 };
@@ -174,22 +187,25 @@ int main() {
       ropegrip_diag.missed_ticks += ticks - done - 1;  // ticks that found the loop busy
       done = ticks;
       hal.sample_inputs();
-      gripper.tick();
+      gripper.control_tick();
       link.after_tick(hal.now_us());
       // LED: on in the safe state, else blinking at 1 Hz.
       const bool fault = gripper.state() == core::State::kFault;
       write_pin(gpioc, board::kLedPin, !(fault || (ticks / 500) % 2 == 0));
       if (ticks % 1024 == 0) {
         ropegrip_diag.step_overruns = step.overruns();
+        ropegrip_diag.late_fits = gripper.sensing().late_results();
         ropegrip_diag.uart = serial.counters();
         ropegrip_diag.stack_peak_bytes = stack_peak_bytes();
       }
     }
     link.poll(64);
+    run_background(gripper, serial, done);
     // Sleep until the next interrupt unless work is waiting. With PRIMASK
     // set, an interrupt pending since the check still wakes the WFI.
     __asm__ volatile("cpsid i" ::: "memory");
-    if (g_ticks == done && !serial.rx_pending()) __asm__ volatile("wfi");
+    if (g_ticks == done && !serial.rx_pending() && !gripper.sensing().background_waiting())
+      __asm__ volatile("wfi");
     __asm__ volatile("cpsie i" ::: "memory");
   }
 }

@@ -199,14 +199,20 @@ CaseResult run_one(const Options& o, h::CaseKind kind, const model::GripperConfi
                     stats[k + "_updates"], stats[k + "_min"], stats[k + "_mean"],
                     stats[k + "_max"]);
       }
-      // The contact updates by the heavy work they ran (one at most an update).
-      for (const char* phase : {"contact_no_fit", "location_fit", "object_pair"}) {
-        const std::string k = phase;
-        if (stats[k + "_updates"] == 0) continue;
-        std::printf("          %-14s %5ld updates: min %ld / mean %ld / max %ld\n", phase,
-                    stats[k + "_updates"], stats[k + "_min"], stats[k + "_mean"],
-                    stats[k + "_max"]);
+      // The background work beside the updates (docs/sensing.md §8).
+      for (const char* work : {"location_fit", "readout", "object_sweep"}) {
+        const std::string k = work;
+        if (stats[k + "_steps"] == 0) continue;
+        std::printf(
+            "  background %-12s %4ld jobs: mean %ld / max %ld instructions, in %ld steps of mean "
+            "%ld / max %ld\n",
+            work, stats[k + "_jobs"], stats[k + "_job_mean"], stats[k + "_job_max"],
+            stats[k + "_steps"], stats[k + "_step_mean"], stats[k + "_step_max"]);
       }
+      std::printf("  background results late (never in lock-step): %ld\n", stats["late_results"]);
+      if (stats["late_results"] != 0)
+        result.failures.push_back("QEMU: " + std::to_string(stats["late_results"]) +
+                                  " background results came after their update");
       std::printf(
           "        (SysTick counts %ld / %ld / %ld at %.2f instructions each, ±1 count; probe "
           "overhead %ld counts taken off; %ld windows cut by a SysTick wrap left out; a "

@@ -49,23 +49,19 @@ std::uint64_t now_counts() {
 
 // Sensing updates by what the gripper was doing (after the update): the
 // drive still (baseline, holding), moving with no finger in contact, and
-// with a contact (where the location fit runs when a new level is crossed).
-// The contact updates again by the heavy work they ran: none, a location
-// fit, a pair of the object fit (sensing::FitWork).
-enum Phase : std::uint32_t {
-  kStill = 0,
-  kMoving = 1,
-  kContact = 2,
-  kContactReadOnly = 3,
-  kContactLocationFit = 4,
-  kContactObjectPair = 5,
-  kPhases = 6
-};
+// with a contact.
+enum Phase : std::uint32_t { kStill = 0, kMoving = 1, kContact = 2, kPhases = 3 };
+
+// The background work (docs/sensing.md §8) by kind (sensing::FitWork less
+// kNone): its steps, and its jobs (a job's steps summed).
+constexpr std::uint32_t kWorkKinds = 3;
 
 // Zero-initialised, so in .bss (an object with a vtable pointer would put
 // its whole 1 KB in .data, and a copy of it in flash).
 CountHistogram g_counts;
 CountRange g_phase[kPhases];
+CountRange g_work_steps[kWorkKinds];
+CountRange g_work_jobs[kWorkKinds];
 
 // SysTick counts across GripperSensing::update, the window the core's probe
 // brackets; a window a SysTick wrap interrupted is left out.
@@ -89,26 +85,36 @@ class SensingTimer final : public core::SensingProbe {
     bool contact = false;
     for (int i = 0; i < core::kFingerCount; ++i) contact = contact || s.finger(i).contact;
     g_phase[contact ? kContact : s.drive().moving() ? kMoving : kStill].add(counts);
-    if (!contact) return;
-    switch (s.last_fit_work()) {
-      case sensing::FitWork::kNone:
-        g_phase[kContactReadOnly].add(counts);
-        break;
-      case sensing::FitWork::kLocationFit:
-        g_phase[kContactLocationFit].add(counts);
-        break;
-      case sensing::FitWork::kObjectPair:
-        g_phase[kContactObjectPair].add(counts);
-        break;
+  }
+  void before_background() override { before_sensing(); }
+  void after_background(const sensing::BackgroundStep& step) override {
+    const std::uint32_t end = board::systick().cvr;
+    if (step.work == sensing::FitWork::kNone) return;  // nothing waited
+    const auto kind = static_cast<std::uint32_t>(step.work) - 1;
+    if (g_systick_wraps != wraps_ || end > start_) {
+      ++interrupted_;
+      job_cut_[kind] = true;
+    } else {
+      const std::uint32_t counts = start_ - end;
+      g_work_steps[kind].add(counts);
+      job_counts_[kind] += counts > overhead_ ? counts - overhead_ : 0;
     }
+    if (!step.finished) return;
+    if (!job_cut_[kind]) g_work_jobs[kind].add(job_counts_[kind]);
+    job_counts_[kind] = 0;
+    job_cut_[kind] = false;
   }
   std::uint32_t interrupted() const { return interrupted_; }
+  void set_overhead(std::uint32_t counts) { overhead_ = counts; }
 
  private:
   const core::GripperCore* core_ = nullptr;
   std::uint32_t wraps_ = 0;
   std::uint32_t start_ = 0;
   std::uint32_t interrupted_ = 0;
+  std::uint32_t overhead_ = 0;
+  std::uint32_t job_counts_[kWorkKinds] = {};  // the running job's steps so far, net
+  bool job_cut_[kWorkKinds] = {};              // a step of it was cut by a wrap
 };
 
 SensingTimer g_timer;
@@ -187,8 +193,7 @@ void report_and_exit(const HilFirmware& fw, std::uint32_t overhead, std::uint32_
        << " instructions_p99=" << instructions(h.percentile(99), overhead)
        << " instructions_max=" << instructions(h.max(), overhead);
   line.end();
-  const char* names[kPhases] = {"still",          "moving",       "contact",
-                                "contact_no_fit", "location_fit", "object_pair"};
+  const char* names[kPhases] = {"still", "moving", "contact"};
   for (std::uint32_t ph = 0; ph < kPhases; ++ph) {
     const CountRange& r = g_phase[ph];
     line << "ropegrip-qemu: stats " << names[ph] << "_updates=" << r.count() << " " << names[ph]
@@ -197,6 +202,22 @@ void report_and_exit(const HilFirmware& fw, std::uint32_t overhead, std::uint32_
          << "_max=" << instructions(r.max(), overhead);
     line.end();
   }
+  // The background's steps (overhead off each) and its jobs (the sums of
+  // their steps, net already).
+  const char* kinds[kWorkKinds] = {"location_fit", "readout", "object_sweep"};
+  for (std::uint32_t k = 0; k < kWorkKinds; ++k) {
+    const CountRange& st = g_work_steps[k];
+    const CountRange& jb = g_work_jobs[k];
+    line << "ropegrip-qemu: stats " << kinds[k] << "_steps=" << st.count() << " " << kinds[k]
+         << "_step_mean=" << instructions(st.mean(), overhead) << " " << kinds[k]
+         << "_step_max=" << instructions(st.max(), overhead) << " " << kinds[k]
+         << "_jobs=" << jb.count() << " " << kinds[k]
+         << "_job_mean=" << instructions_from_counts(jb.mean()) << " " << kinds[k]
+         << "_job_max=" << instructions_from_counts(jb.max());
+    line.end();
+  }
+  line << "ropegrip-qemu: stats late_results=" << fw.core().sensing().late_results();
+  line.end();
   line << "ropegrip-qemu: stats flash_bytes=" << (address(__flash_end) - 0x0800'0000u)
        << " ram_static_bytes=" << (address(__bss_end) - 0x2000'0000u)
        << " stack_bytes=" << startup::stack_bytes() << " stack_used_bytes=" << stack_used;
@@ -232,6 +253,7 @@ int run() {
   static HilFirmware fw(g_usart, kDefaultTables, paper_core_params(kDefaultTables));
   const std::uint32_t calibration = calibration_counts();
   const std::uint32_t overhead = probe_overhead_counts();
+  g_timer.set_overhead(overhead);
   g_timer.attach(&fw.core());
   fw.core().set_sensing_probe(&g_timer);
 
