@@ -63,44 +63,6 @@ std::int32_t code_difference(std::uint16_t code, std::uint16_t reference, std::u
   return d;
 }
 
-// The level search and the quadratic's weights at signal level m depend on
-// the shared level_counts only: done once per update, for every column.
-struct LevelPoint {
-  float m = 0.0f;
-  int below = 0;        // levels k with level_counts[k] <= m
-  float ratio0 = 0.0f;  // m / level_counts[0] (0 unless m > 0), below the first level
-  int a[2] = {-1, -1};  // the weights of the quadratic through levels a … a+2
-  float w[2][3] = {};
-
-  LevelPoint(const SensingTables& t, float signal) : m(signal) {
-    // level_counts are increasing (check_tables): bisection.
-    int lo = 0, hi = t.level_count;
-    while (lo < hi) {
-      const int mid = (lo + hi) / 2;
-      if (t.level_counts[mid] <= m) {
-        lo = mid + 1;
-      } else {
-        hi = mid;
-      }
-    }
-    below = lo;
-    if (below == 0) ratio0 = m > 0.0f ? m / t.level_counts[0] : 0.0f;
-  }
-
-  const float* weights(const SensingTables& t, int first) {
-    for (int i = 0; i < 2; ++i)
-      if (a[i] == first) return w[i];
-    const int slot = a[0] < 0 ? 0 : 1;
-    a[slot] = first;
-    const float x0 = t.level_counts[first], x1 = t.level_counts[first + 1],
-                x2 = t.level_counts[first + 2];
-    w[slot][0] = (m - x1) * (m - x2) / ((x0 - x1) * (x0 - x2));
-    w[slot][1] = (m - x0) * (m - x2) / ((x1 - x0) * (x1 - x2));
-    w[slot][2] = (m - x0) * (m - x1) / ((x2 - x0) * (x2 - x1));
-    return w[slot];
-  }
-};
-
 // The first level of the quadratic of a column with `levels` levels, m
 // between its levels k−1 and k (0 < k < levels, levels >= 3).
 int quadratic_first(int k, int levels) {
@@ -108,58 +70,6 @@ int quadratic_first(int k, int levels) {
   if (a + 2 >= levels) a = levels - 3;
   if (a < 0) a = 0;
   return a;
-}
-
-// Force and current contact position of column j at signal level m (counts,
-// positive when pressed); *beyond set if m is past the column's last level.
-// position_mm may be null (not wanted).
-void column_response(const SensingTables& t, LevelPoint& lp, int j, float* force_n,
-                     float* position_mm, bool* beyond) {
-  const float m = lp.m;
-  const int levels = t.column_levels[j];
-  if (levels == 0) {
-    *force_n = 0.0f;
-    if (position_mm) *position_mm = t.column_s_mm[j];
-    *beyond = true;
-    return;
-  }
-  const int k = lp.below < levels ? lp.below : levels;
-  const std::int16_t* f = t.force[j];
-  const std::int16_t* p = t.position[j];
-  if (k == 0) {  // below the first level: force ∝ signal, position as at the first level
-    *force_n = kForceScale * f[0] * lp.ratio0;
-    if (position_mm) *position_mm = kPositionScale * p[0];
-    return;
-  }
-  if (k == levels) {
-    // Past the table: straight on along the last segment (a quadratic would
-    // run away), never below zero; flagged.
-    *beyond = true;
-    if (levels == 1) {
-      *force_n = kForceScale * f[0] * m / t.level_counts[0];
-      if (position_mm) *position_mm = kPositionScale * p[0];
-      return;
-    }
-    const float u = (m - t.level_counts[levels - 2]) /
-                    (t.level_counts[levels - 1] - t.level_counts[levels - 2]);
-    const float force = kForceScale * lerp(f[levels - 2], f[levels - 1], u);
-    *force_n = force > 0.0f ? force : 0.0f;
-    if (position_mm) *position_mm = kPositionScale * p[levels - 1];
-    return;
-  }
-  // Quadratic through three levels (k−2 … k, or k−1 … k+1): along a column
-  // the contact rolls, so force and position bend between levels.
-  if (levels < 3) {
-    const float u = (m - t.level_counts[k - 1]) / (t.level_counts[k] - t.level_counts[k - 1]);
-    *force_n = kForceScale * lerp(f[k - 1], f[k], u);
-    if (position_mm) *position_mm = kPositionScale * lerp(p[k - 1], p[k], u);
-    return;
-  }
-  const int a = quadratic_first(k, levels);
-  const float* w = lp.weights(t, a);
-  *force_n = kForceScale * (w[0] * f[a] + w[1] * f[a + 1] + w[2] * f[a + 2]);
-  if (position_mm)
-    *position_mm = kPositionScale * (w[0] * p[a] + w[1] * p[a + 1] + w[2] * p[a + 2]);
 }
 
 }  // namespace
@@ -360,6 +270,7 @@ void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_uni
   fit_confidence_ = 0.0f;
   readout_ = Readout{};
   readout_wanted_ = -1;
+  pending_below_ = 0;
   still_ = 0;
   out_.object = ObjectEstimate{};
   object_sweep_.next_pair = -1;
@@ -929,7 +840,8 @@ void FingerSensing::fit_location_now(const SensingTables& t, const Derived& d) {
 namespace {
 
 // Column j's force (N) and position (mm) over the signal's interval [m0,
-// level k) (k levels below it), the same branches as column_response: a
+// level k) (k levels below it), the same branches as the read-out before
+// the fit (PendingPoint::value_q24): a
 // quadratic through three levels (the table's values, summed over the
 // columns that share it before its basis is applied: quadratic_first is
 // k − 1 or k − 2 there), or else A + B·δ, δ = m − m0 (counts).
@@ -1085,6 +997,116 @@ void FingerSensing::build_readout(const SensingTables& t, const Derived& d,
                              kPositionUnits * position[2] * kPerQ8Squared, d_max);
 }
 
+void FingerSensing::build_pending_basis(const SensingTables& t, const Derived& d, int below,
+                                        PendingBasis* b) {
+  // Lagrange's weights through levels a … a+2 on the interval, expanded
+  // about its start (lagrange_about), as quadratics in δ (1/256 count), Q24.
+  b->below = static_cast<std::int8_t>(below);
+  const float m0 = below == 0 ? 0.0f : t.level_counts[below - 1];
+  b->start_line = below == 0 ? 0 : d.level_line[below - 1];
+  const float width = below == 0 ? t.level_counts[0]
+                                 : (below < t.level_count ? t.level_counts[below] - m0 : 65536.0f);
+  const float d_max = width * 256.0f;
+  b->width_q8 = static_cast<std::int32_t>(d_max);
+  constexpr float kQ24 = 16777216.0f, kPerQ8 = 1.0f / 256.0f, kPerQ8Squared = 1.0f / 65536.0f;
+  for (int slot = 0; slot < 2; ++slot) {
+    const int a = below - 1 - slot;
+    b->first[slot] = -1;
+    if (a < 0 || a + 2 >= t.level_count) continue;  // no column's quadratic here
+    b->first[slot] = static_cast<std::int8_t>(a);
+    float basis[3][3];
+    lagrange_about(t, a, m0, basis);
+    for (int i = 0; i < 3; ++i)
+      b->weight[slot][i] = fixed::build_quadratic(kQ24 * basis[i][0], kQ24 * basis[i][1] * kPerQ8,
+                                                  kQ24 * basis[i][2] * kPerQ8Squared, d_max);
+  }
+}
+
+namespace {
+
+// The signal where the read-out before the fit reads (estimate_model), in
+// 1/256 count, with the interval's quadratic weights there: a column's
+// force or position by the branches of column_piece, in Q24 table units.
+struct PendingPoint {
+  int below = 0;
+  std::int32_t m_q8 = 0;               // the signal, 1/256 count, >= 0
+  std::int32_t weight_q24[2][3] = {};  // on the quadratics from levels below − 1, below − 2
+  const std::int32_t* level_line = nullptr;
+  std::int64_t ratio = -1;  // m / level 0, Q24, once asked for
+
+  PendingPoint(const std::int32_t* levels, const PendingBasis& b, std::int32_t line)
+      : below(b.below), level_line(levels) {
+    const std::int32_t m = line >> 6;
+    m_q8 = m < 0 ? 0 : m;
+    std::int32_t delta = (line - b.start_line) >> 6;
+    delta = delta < 0 ? 0 : (delta > b.width_q8 ? b.width_q8 : delta);
+    for (int slot = 0; slot < 2; ++slot) {
+      if (b.first[slot] < 0) continue;
+      for (int i = 0; i < 3; ++i) weight_q24[slot][i] = b.weight[slot][i].at(delta);
+    }
+  }
+  std::int32_t level(int k) const { return level_line[k] >> 6; }
+  std::int64_t ratio_q24() {
+    if (ratio < 0) {
+      const auto x0 = static_cast<std::uint32_t>(level(0) > 0 ? level(0) : 1);
+      const std::uint64_t n = static_cast<std::uint64_t>(m_q8) << 24;
+      ratio = (n >> 32) >= x0 ? INT32_MAX : fixed::divide_u64_by_u32(n, x0);
+    }
+    return ratio;
+  }
+  // Straight between levels lo and lo + 1 (on and past them).
+  std::int64_t segment_q24(int lo, const std::int16_t* row) const {
+    const std::int64_t base = level(lo);
+    const std::int64_t span = static_cast<std::int64_t>(level(lo + 1)) - base;
+    std::int64_t num = static_cast<std::int64_t>(m_q8) - base;
+    num = num < 0 ? 0 : num;
+    std::int64_t u = 0;
+    if (span > 0) {
+      const std::uint64_t n = static_cast<std::uint64_t>(num) << 24;
+      const auto den = static_cast<std::uint32_t>(span);
+      u = (n >> 32) >= den ? INT32_MAX : fixed::divide_u64_by_u32(n, den);
+    }
+    return (static_cast<std::int64_t>(row[lo]) << 24) +
+           static_cast<std::int64_t>(row[lo + 1] - row[lo]) * u;
+  }
+  std::int64_t value_q24(const SensingTables& t, int j, const std::int16_t* row, bool force,
+                         bool* beyond) {
+    const int levels = t.column_levels[j];
+    if (levels == 0) {
+      *beyond = true;
+      return force
+                 ? 0
+                 : static_cast<std::int64_t>(fixed::to_fixed(t.column_s_mm[j] / kPositionScale, 8))
+                       << 16;
+    }
+    const int k = below < levels ? below : levels;
+    if (k == 0 || (k == levels && levels == 1)) {
+      // Below the first level (or past a one-level column): the force ∝
+      // the signal, the position as at the first level.
+      if (k == levels) *beyond = true;
+      return force ? row[0] * ratio_q24() : static_cast<std::int64_t>(row[0]) << 24;
+    }
+    if (k == levels) {
+      // Past the table: straight on along the last segment (a quadratic
+      // would run away), never below zero; flagged.
+      *beyond = true;
+      if (!force) return static_cast<std::int64_t>(row[levels - 1]) << 24;
+      const std::int64_t v = segment_q24(levels - 2, row);
+      return v > 0 ? v : 0;
+    }
+    if (levels < 3) return segment_q24(k - 1, row);
+    const int a = quadratic_first(k, levels);
+    const std::int32_t* w = weight_q24[a == below - 1 ? 0 : 1];
+    return static_cast<std::int64_t>(row[a]) * w[0] + static_cast<std::int64_t>(row[a + 1]) * w[1] +
+           static_cast<std::int64_t>(row[a + 2]) * w[2];
+  }
+  std::int64_t position_q24(const SensingTables& t, int j, bool* beyond) {
+    return value_q24(t, j, t.position[j], false, beyond);
+  }
+};
+
+}  // namespace
+
 namespace {
 
 // Column j's turn over the segment of the onset the signal is on (rotation
@@ -1099,30 +1121,54 @@ inline std::int32_t onset_turn(const SensingTables& t, int j, bool second) {
 
 }  // namespace
 
-bool FingerSensing::onset_window(const SensingTables& t, OnsetWindow* window) const {
+bool FingerSensing::onset_window(const SensingTables& t, const Derived& d,
+                                 OnsetWindow* window) const {
   // The location fit with one datum: the wide line's slope now, read as the
   // turn that reaches the first level, level_counts[0] / slope. Each column
   // tabulates that turn (rotation[j][0]). The slope's standard error is the
   // reading noise over √(weight · spread of the line's angles); a column is
   // in the window if its turn is within twice that (and 3 % for the model)
   // of the slope's turn. A line through fewer readings is mostly noise (as
-  // for the levels): no window.
-  const float slope = wide_.slope_counts_per_rad();
-  const float cxx = wide_.cxx_rad2();
-  if (!wide_.readable() || !(slope > 0.0f) || !(cxx > 0.0f)) return false;
+  // for the levels): no window. In integers but for one ratio (docs/qemu.md
+  // §4): the slope S in 2^-14 count per 2^-30 rad (Q24), the spread X in
+  // 2^-60 rad², the weight W in Q8.
+  const std::int32_t slope = wide_.slope_q24;
+  const std::uint64_t spread = wide_.cxx;
+  if (!wide_.readable() || slope <= 0 || spread == 0) return false;
   // The segment of the tables the signal is on: onset to level 0, or level 0 to 1.
-  const bool second = smoothed_ >= t.level_counts[0] && t.level_count >= 2;
-  const float rise = second ? t.level_counts[1] - t.level_counts[0] : t.level_counts[0];
-  const float turn = rise / (slope * kRotationScale);  // rotation units
+  const bool second = smoothed_line_ >= d.level_line[0] && t.level_count >= 2;
+  const std::int64_t rise = second ? static_cast<std::int64_t>(d.level_line[1]) - d.level_line[0]
+                                   : d.level_line[0];  // line units, > 0 (check_tables)
+  if (rise <= 0) return false;
+  // turn = rise / (slope · kRotationScale) rotation units = rise · 781.25 / S,
+  // in 1/256 unit: rise · 200,000 / S.
+  const std::uint64_t turn_num = static_cast<std::uint64_t>(rise) * 200000u;
+  const auto s = static_cast<std::uint32_t>(slope);
+  if ((turn_num >> 32) >= s) return false;  // beyond 2^24 units: wider than any table
+  const std::uint32_t turn_q8 = fixed::divide_u64_by_u32(turn_num, s);
   window->second = second;
-  const float sigma_slope = t.noise_counts / std::sqrt(wide_.weight() * cxx);
-  const float half = turn * (2.0f * sigma_slope / slope + 0.03f);
-  if (!(half < 65536.0f)) return false;  // wider than any table: no information yet
-  // Whole units, so that the columns are tested in integers (no float on
-  // the MCU per column); every table turn is within ±32768 units.
-  window->low = static_cast<std::int32_t>(clampf(std::ceil(turn - half), -65536.0f, 65536.0f));
-  window->high = static_cast<std::int32_t>(clampf(std::floor(turn + half), -65536.0f, 65536.0f));
-  const std::int32_t reach = static_cast<std::int32_t>(clampf(std::ceil(turn), 0.0f, 65536.0f));
+  // 2 σ_slope / slope = 2 · noise · 2^42 / (√(W · X) · S), the root in
+  // integers (X shifted by an even count so that W · X fits 64 bits).
+  const std::uint64_t weight = wide_.weight_q8;
+  const int excess = (64 - fixed::leading_zeros(spread)) + (64 - fixed::leading_zeros(weight)) - 64;
+  const int half_shift = excess > 0 ? (excess + 1) / 2 : 0;
+  const std::uint64_t root =
+      static_cast<std::uint64_t>(fixed::square_root_u64((spread >> (2 * half_shift)) * weight))
+      << half_shift;
+  const float relative =
+      d.onset_sigma_scale / (static_cast<float>(root) * static_cast<float>(s)) + 0.03f;
+  const float half_q8 = static_cast<float>(turn_q8) * relative;
+  if (!(half_q8 < 65536.0f * 256.0f)) return false;  // wider than any table: no information yet
+  const std::int64_t half = static_cast<std::int32_t>(half_q8);
+  // Whole units, so that the columns are tested in integers; every table
+  // turn is within ±32768 units. Ceilings and floors of the 1/256 units.
+  const auto clamp_units = [](std::int64_t v) {
+    return static_cast<std::int32_t>(v < -65536 ? -65536 : (v > 65536 ? 65536 : v));
+  };
+  const std::int64_t turn = turn_q8;
+  window->low = clamp_units(-((half - turn) >> 8));  // ceil((turn − half) / 256)
+  window->high = clamp_units((turn + half) >> 8);
+  const std::int32_t reach = clamp_units((turn + 255) >> 8);
   // The columns' turns grow along the flank (nearly monotone: flat over
   // 45–54 mm on the paper finger, docs/sensing.md §5): the first column
   // that reaches the turn and the one before bracket it.
@@ -1136,7 +1182,9 @@ bool FingerSensing::onset_window(const SensingTables& t, OnsetWindow* window) co
         window->column = static_cast<float>(j);
       } else {
         const float rb = static_cast<float>(onset_turn(t, before, second));
-        const float u = r > rb ? (turn - rb) / (r - rb) : 1.0f;
+        const float u =
+            r > rb ? (fixed::scaled_to_float<8>(static_cast<std::int32_t>(turn_q8)) - rb) / (r - rb)
+                   : 1.0f;
         window->column = static_cast<float>(before) + u * static_cast<float>(j - before);
       }
       return true;
@@ -1148,8 +1196,7 @@ bool FingerSensing::onset_window(const SensingTables& t, OnsetWindow* window) co
   return true;
 }
 
-int FingerSensing::signal_interval(const SensingTables& t, const Derived& d) const {
-  int below = readout_.below < 0 ? 0 : readout_.below;
+int FingerSensing::interval_from(const SensingTables& t, const Derived& d, int below) const {
   while (below < t.level_count && smoothed_line_ >= d.level_line[below]) ++below;
   while (below > 0 && smoothed_line_ < d.level_line[below - 1]) --below;
   return below;
@@ -1160,7 +1207,7 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
   if (fitted_) {
     // After the fit, in integers: the interval's quadratics (build_readout
     // when the signal has moved to another interval).
-    const int below = signal_interval(t, d);
+    const int below = interval_from(t, d, readout_.below < 0 ? 0 : readout_.below);
     if (below == readout_.below) {
       readout_wanted_ = -1;
     } else if (background_ && readout_.below >= 0) {
@@ -1190,92 +1237,109 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
     return;
   }
   e.flags = kFlagLocationPending;
-  LevelPoint lp(t, smoothed_);
-  float force = 0.0f, position = 0.0f;
-  {
-    // Before the fit: the columns whose onset matches the signal's slope so
-    // far, within its uncertainty (all of them in the first readings, when
-    // the slope is not known yet); their mean force errs less than any
-    // single guess among them (docs/sensing.md §4). Columns on the same
-    // quadratic share its weights, so their table forces are summed in
-    // integers first.
-    OnsetWindow window;
-    const bool windowed = onset_window(t, &window);
-    const int last = t.column_count - 1;
-    std::int32_t sum[2][3] = {};
-    std::int32_t sum0 = 0;  // below the first level
-    float others = 0.0f;
-    int included = 0;
-    int first_in = last, last_in = 0;
-    for (int j = 0; j <= last; ++j) {
-      const int levels = t.column_levels[j];
-      if (windowed) {
-        const std::int32_t rj = onset_turn(t, j, window.second);
-        if (rj == kNoOnsetTurn || rj < window.low || rj > window.high) continue;
-      }
-      ++included;
-      first_in = j < first_in ? j : first_in;
-      last_in = j;
-      const int k = lp.below < levels ? lp.below : levels;
-      const std::int16_t* f = t.force[j];
-      if (levels >= 1 && k == 0) {
-        sum0 += f[0];
-      } else if (levels >= 3 && k > 0 && k < levels) {
-        const int a = quadratic_first(k, levels);
-        // k = below here, so a is below − 1 or below − 2.
-        std::int32_t* s3 = sum[a == lp.below - 1 ? 0 : 1];
-        s3[0] += f[a];
-        s3[1] += f[a + 1];
-        s3[2] += f[a + 2];
-      } else {
-        float fj = 0.0f;
-        bool beyond = false;
-        column_response(t, lp, j, &fj, nullptr, &beyond);
-        others += fj;
-      }
-    }
-    float total_force = others;
-    if (sum0 != 0) total_force += kForceScale * static_cast<float>(sum0) * lp.ratio0;
-    for (int i = 0; i < 2; ++i) {
-      if (sum[i][0] == 0 && sum[i][1] == 0 && sum[i][2] == 0) continue;
-      const int a = lp.below - 1 - i;
-      const float* w = lp.weights(t, a);
-      total_force += kForceScale *
-                     (w[0] * static_cast<float>(sum[i][0]) + w[1] * static_cast<float>(sum[i][1]) +
-                      w[2] * static_cast<float>(sum[i][2]));
-    }
-    // Column 0 (u = 0) sets the flag.
-    const int levels0 = t.column_levels[0];
-    if (levels0 == 0 || lp.below >= levels0) e.flags |= kFlagBeyondTable;
-    // The position: the prior column's, or the window's column nearest it;
-    // a window between two columns reads the pair bracketing its centre,
-    // force and position.
-    float column = column_;
+  // Before the fit: the columns whose onset matches the signal's slope so
+  // far, within its uncertainty (all of them in the first readings, when
+  // the slope is not known yet); their mean force errs less than any single
+  // guess among them (docs/sensing.md §4). In integers (docs/qemu.md §4):
+  // the columns on one quadratic share its weights, so their table values
+  // are summed first; the weights are the interval's integer quadratics.
+  const int below = interval_from(t, d, pending_below_);
+  pending_below_ = static_cast<std::int8_t>(below);
+  // The first intervals' weights are derived with the tables; past them
+  // (the fit has not come in after several levels: rare) they are built
+  // now, in float.
+  PendingBasis built;
+  if (below >= kPendingIntervals) build_pending_basis(t, d, below, &built);
+  PendingPoint point(d.level_line, below < kPendingIntervals ? d.pending[below] : built,
+                     smoothed_line_);
+  OnsetWindow window;
+  const bool windowed = onset_window(t, d, &window);
+  const int last = t.column_count - 1;
+  std::int32_t sum[2][3] = {};
+  std::int32_t sum0 = 0;        // below the first level: force ∝ signal
+  std::int64_t others_q24 = 0;  // the columns on neither (rare here)
+  int included = 0;
+  int first_in = last, last_in = 0;
+  for (int j = 0; j <= last; ++j) {
+    const int levels = t.column_levels[j];
     if (windowed) {
-      column = included > 0
-                   ? clampf(column_, static_cast<float>(first_in), static_cast<float>(last_in))
-                   : window.column;
+      const std::int32_t rj = onset_turn(t, j, window.second);
+      if (rj == kNoOnsetTurn || rj < window.low || rj > window.high) continue;
     }
-    const int c = windowed ? static_cast<int>(column) : static_cast<int>(column + 0.5f);
-    const int j = c < last ? c : last - 1;
-    const float u = windowed ? column - static_cast<float>(j) : static_cast<float>(c - j);
-    float f0 = 0.0f, p0 = 0.0f, f1 = 0.0f, p1 = 0.0f;
-    bool beyond0 = false, beyond1 = false;
-    column_response(t, lp, j, &f0, &p0, &beyond0);
-    column_response(t, lp, j + 1, &f1, &p1, &beyond1);
-    position = lerp(p0, p1, u);
-    if (included > 0) {
-      force = total_force / static_cast<float>(included);
+    ++included;
+    first_in = j < first_in ? j : first_in;
+    last_in = j;
+    const int k = below < levels ? below : levels;
+    const std::int16_t* f = t.force[j];
+    if (levels >= 1 && k == 0) {
+      sum0 += f[0];
+    } else if (levels >= 3 && k > 0 && k < levels) {
+      const int a = quadratic_first(k, levels);
+      // k = below here, so a is below − 1 or below − 2.
+      std::int32_t* s3 = sum[a == below - 1 ? 0 : 1];
+      s3[0] += f[a];
+      s3[1] += f[a + 1];
+      s3[2] += f[a + 2];
     } else {
-      force = lerp(f0, f1, u);
-      if ((u < 1.0f && beyond0) || (u > 0.0f && beyond1)) e.flags |= kFlagBeyondTable;
+      bool beyond = false;
+      others_q24 += point.value_q24(t, j, f, true, &beyond);
     }
   }
-  e.force_n = d.force_corrected ? force * d.force_scale[finger_index_] : force;
-  e.position_s_mm = position;
+  std::int64_t total_q24 = others_q24;
+  if (sum0 != 0) total_q24 += static_cast<std::int64_t>(sum0) * point.ratio_q24();
+  for (int slot = 0; slot < 2; ++slot)
+    for (int i = 0; i < 3; ++i)
+      total_q24 += static_cast<std::int64_t>(sum[slot][i]) * point.weight_q24[slot][i];
+  // Column 0 (u = 0) sets the flag.
+  const int levels0 = t.column_levels[0];
+  if (levels0 == 0 || below >= levels0) e.flags |= kFlagBeyondTable;
+  // The position: the prior column's, or the window's column nearest it;
+  // a window between two columns reads the pair bracketing its centre,
+  // force and position.
+  float column = column_;
+  if (windowed) {
+    column = included > 0
+                 ? clampf(column_, static_cast<float>(first_in), static_cast<float>(last_in))
+                 : window.column;
+  }
+  const int c = windowed ? static_cast<int>(column) : static_cast<int>(column + 0.5f);
+  const int j = c < last ? c : last - 1;
+  const std::int32_t u_q16 =
+      windowed ? fixed::to_fixed(column - static_cast<float>(j), 16) : (c - j) * 65536;
+  const auto lerp_q16 = [u_q16](std::int64_t a, std::int64_t b) {
+    return a + (((b - a) * u_q16) >> 16);
+  };
+  bool beyond0 = false, beyond1 = false;
+  const std::int64_t p0 = point.position_q24(t, j, &beyond0);
+  const std::int64_t p1 = point.position_q24(t, j + 1, &beyond1);
+  // Table units (0.01 mm) in Q24 → 2^-16 mm: × 0.01 · 2^16 / 2^24 = / 25,600.
+  const std::int64_t position = lerp_q16(p0, p1) / 25600;
+  std::int64_t force_q24 = 0;
+  std::uint32_t divisor = 16000;  // Q24 table units (1 mN) → 2^-20 N: × 10⁻³ · 2^20 / 2^24
+  if (included > 0) {
+    force_q24 = total_q24;
+    divisor *= static_cast<std::uint32_t>(included);
+  } else {
+    bool unused0 = false, unused1 = false;
+    force_q24 = lerp_q16(point.value_q24(t, j, t.force[j], true, &unused0),
+                         point.value_q24(t, j + 1, t.force[j + 1], true, &unused1));
+    if ((u_q16 < 65536 && beyond0) || (u_q16 > 0 && beyond1)) e.flags |= kFlagBeyondTable;
+  }
+  // Never below zero (as after the fit); rounded, within the int32 range.
+  std::int32_t force = 0;
+  if (force_q24 > 0) {
+    const std::uint64_t n = static_cast<std::uint64_t>(force_q24) + divisor / 2;
+    const std::uint32_t q =
+        (n >> 32) >= divisor ? 0xFFFFFFFFu : fixed::divide_u64_by_u32(n, divisor);
+    force = q > static_cast<std::uint32_t>(INT32_MAX) ? INT32_MAX : static_cast<std::int32_t>(q);
+  }
+  if (d.force_corrected) force = scaled_force(force, d.force_scale_q24[finger_index_]);
+  const std::int32_t position_units = static_cast<std::int32_t>(
+      position > INT32_MAX ? INT32_MAX : (position < INT32_MIN ? INT32_MIN : position));
+  e.force_n = fixed::scaled_to_float<20>(force);
+  e.position_s_mm = fixed::scaled_to_float<16>(position_units);
   e.first_contact_s_mm = first_contact_s_mm_;
-  model_node_ = static_cast<std::uint8_t>(
-      nearest_node_units(t, d, fixed::to_fixed(e.position_s_mm, 16), model_node_));
+  model_node_ = static_cast<std::uint8_t>(nearest_node_units(t, d, position_units, model_node_));
   e.node_id = t.nodes[model_node_].node_id;
   e.confidence = 0.0f;
 }
@@ -1291,6 +1355,7 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
   narrow_decay_q30 = decay(0.5f * t.smoothing_readings);
   gate_counts = 8.0f * t.noise_counts + 6.0f;
   level_sigma_counts = t.noise_counts * std::sqrt(2.0f / t.smoothing_readings) + 0.05f;
+  onset_sigma_scale = 2.0f * t.noise_counts * 4398046511104.0f;  // · 2^42 (onset_window)
   gate_q8 = fixed::to_fixed(gate_counts, 8);
   gate_line = fixed::to_fixed(gate_counts, 14);
   threshold_q8 = fixed::to_fixed(t.detect_threshold_counts, 8);
@@ -1305,6 +1370,8 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
     level_line[k] = k < t.level_count ? fixed::to_fixed(t.level_counts[k], 14) : INT32_MAX;
   for (int i = 0; i < kMaxContactNodes; ++i)
     node_s[i] = i < t.node_count ? fixed::to_fixed(t.nodes[i].s_mm, 16) : 0;
+  for (int below = 0; below < kPendingIntervals; ++below)  // after level_line
+    build_pending_basis(t, *this, below, &pending[below]);
   force_corrected = false;
   for (int i = 0; i < kFingerCount; ++i) {
     force_scale[i] = 1.0f + t.finger_force_correction[i];
@@ -1720,7 +1787,8 @@ void GripperSensing::ask_for_work(const SensingTables& tables) {
       if (!f.wants_location_fit(&job.location)) continue;
       job.work = FitWork::kLocationFit;
       job.finger = static_cast<std::uint8_t>(i);
-      job.below = static_cast<std::int8_t>(f.signal_interval(tables, derived_));
+      job.below = static_cast<std::int8_t>(
+          f.interval_from(tables, derived_, f.readout_.below < 0 ? 0 : f.readout_.below));
       break;
     }
     for (int i = 0; i < kFingerCount && job.work == FitWork::kNone; ++i) {

@@ -620,6 +620,51 @@ TEST(FingerSensing, ThePaperConfidenceStaysWithinZeroAndOne) {
   ASSERT_GT(r.readouts.back().rope_counts / kCountsPerN[0] * 3.0f, 1.6f);
 }
 
+// Before the fit the force is the mean of the columns in the onset window
+// at the signal (in integers: the interval's weights, docs/sensing.md §4
+// item 4). The synthetic columns' forces are linear in the signal, so the
+// mean is the signal times the mean of their newtons per count, for the
+// columns of some run of neighbours; on every interval, the second and
+// third as well as the first.
+TEST(FingerSensing, BeforeTheFitTheForceIsTheWindowsMeanAtTheSignal) {
+  const SensingTables t = synthetic_tables();
+  Stream s;
+  s.noise = 0.0f;
+  StreamRun r = feed(t, s, 1500);
+  // And a GripperSensing whose background never runs: its fits never come
+  // in, so it reads before the fit on every interval, past those whose
+  // weights are derived with the tables (kPendingIntervals).
+  GripperSensing g;
+  DriveTracker drive;
+  std::int32_t microsteps = 0;
+  for (int k = 0; k < 2500; ++k) {
+    const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
+    const std::uint16_t codes[kFingerCount] = {code, code, code};
+    g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+    r.readouts.push_back(g.finger(0));
+  }
+  int checked = 0, past_first_level = 0, past_derived = 0;
+  for (const FingerReadout& o : r.readouts) {
+    if (!o.contact || (o.model.flags & kFlagLocationPending) == 0) continue;
+    float best = 1e9f;
+    for (int first = 0; first < 3; ++first) {
+      for (int end = first + 1; end <= 3; ++end) {
+        float per_count = 0.0f;
+        for (int j = first; j < end; ++j) per_count += 1.0f / kCountsPerN[j];
+        const float want = o.rope_counts * per_count / static_cast<float>(end - first);
+        best = std::min(best, std::fabs(o.model.force_n - want) / want);
+      }
+    }
+    ASSERT_LT(best, 0.01f) << "signal " << o.rope_counts << " force " << o.model.force_n;
+    ++checked;
+    past_first_level += o.rope_counts > t.level_counts[0] ? 1 : 0;
+    past_derived += o.rope_counts > t.level_counts[kPendingIntervals] ? 1 : 0;
+  }
+  EXPECT_GT(checked, 20);
+  EXPECT_GT(past_first_level, 5);
+  EXPECT_GT(past_derived, 100);
+}
+
 TEST(FingerSensing, WhilePendingThePositionIsTheNearestColumns) {
   SensingTables t = synthetic_tables();
   t.nodes[t.prior_node_index].s_mm = 30.0f;  // halfway between columns at 20 and 40 mm

@@ -145,6 +145,22 @@ struct LineSmoother {
 
 class GripperSensing;
 
+// Before the location fit, on the interval the signal is in: the Lagrange
+// weights of the two quadratics a column there may be on (first levels
+// below − 1 and below − 2), as integer quadratics in the signal (Q24
+// against 1/256 count from the interval's start), built when the signal
+// enters the interval (docs/sensing.md §4 item 4).
+// Intervals (from the onset) whose weights are derived with the tables:
+// the read-out before the fit is on them while the first fit comes in.
+inline constexpr int kPendingIntervals = 3;
+struct PendingBasis {
+  std::int8_t below = -1;           // −1: none
+  std::int8_t first[2] = {-1, -1};  // −1: no such quadratic
+  std::int32_t start_line = 0;      // the interval's start, line units (2^-14 count)
+  std::int32_t width_q8 = 0;        // its width, 1/256 count
+  fixed::IntegerQuadratic weight[2][3];
+};
+
 // The sensing's background work (docs/sensing.md §8), by kind: for the
 // cost reports.
 enum class FitWork : std::uint8_t { kNone = 0, kLocationFit, kReadout, kObjectSweep };
@@ -237,10 +253,13 @@ class FingerSensing {
   // on the tick). GripperSensing keeps one for all fingers; a FingerSensing
   // used on its own derives them per update (same values, same results).
   struct Derived {
-    std::uint32_t wide_decay_q30 = 0;            // 1 − 1/W
-    std::uint32_t narrow_decay_q30 = 0;          // 1 − 1/(W/2)
-    float gate_counts = 0.0f;                    // the glitch gate
-    float level_sigma_counts = 0.0f;             // a smoothed reading's scatter (the fit)
+    std::uint32_t wide_decay_q30 = 0;    // 1 − 1/W
+    std::uint32_t narrow_decay_q30 = 0;  // 1 − 1/(W/2)
+    float gate_counts = 0.0f;            // the glitch gate
+    float level_sigma_counts = 0.0f;     // a smoothed reading's scatter (the fit)
+    float onset_sigma_scale = 0.0f;      // 2 · noise · 2^42 (onset_window)
+    // The read-out before the fit: the weights on its first intervals.
+    PendingBasis pending[kPendingIntervals];
     std::int32_t gate_q8 = 0;                    // the same, 1/256 count
     std::int32_t gate_line = 0;                  // the same, line units (2^-14 count)
     std::int32_t threshold_q8 = 0;               // detect_threshold_counts, 1/256 count
@@ -298,9 +317,12 @@ class FingerSensing {
     float column = 0.0f;
     bool second = false;  // the turns are those from level 0 to level 1
   };
-  bool onset_window(const SensingTables& t, OnsetWindow* window) const;
-  // The interval between levels the smoothed signal is in (levels below it).
-  int signal_interval(const SensingTables& t, const Derived& d) const;
+  bool onset_window(const SensingTables& t, const Derived& d, OnsetWindow* window) const;
+  // The interval between levels the smoothed signal is in (levels below
+  // it), walked from interval `below`.
+  int interval_from(const SensingTables& t, const Derived& d, int below) const;
+  static void build_pending_basis(const SensingTables& t, const Derived& d, int below,
+                                  PendingBasis* basis);
   void estimate_model(const SensingTables& t, const Derived& d);
   static int nearest_node_units(const SensingTables& t, const Derived& d, std::int32_t s, int from);
   static void build_readout(const SensingTables& t, const Derived& d, const FitHypotheses& h,
@@ -345,6 +367,7 @@ class FingerSensing {
   bool fit_poor_ = false;               // the last fit's χ > 5 (flagged from the third level)
   // The model read-out after the fit (below −1: none; cleared by a contact).
   Readout readout_;
+  std::int8_t pending_below_ = 0;    // the interval the read-out before the fit was last in
   std::int8_t readout_wanted_ = -1;  // the interval the signal is in, if readout_ is not for it
   bool fitted_ = false;
   // GripperSensing runs this finger's fits in the background (else they run
