@@ -214,6 +214,55 @@ TEST(GripperCore, ForceLimitGraspGoesThroughContactAndTheLimitStopsTheMotor) {
   EXPECT_EQ(r.hal.position, 0);
 }
 
+// The STM32 loop runs control_tick() and then background steps in the
+// tick's spare time, a few at a time; tick() runs them all at once (the
+// SIL, the QEMU image). The sensing takes each result in at its due update
+// (docs/sensing.md §8), so both read the same at every tick.
+TEST(GripperCore, BackgroundStepsInTheSpareTimeReadAsTheTicksOwn) {
+  CoreParams p = test_params();
+  p.baseline_ticks = 200;
+  Rig all(p), spare(p);
+  for (Rig* r : {&all, &spare}) {
+    r->hal.contact_rad[0] = 0.050f;
+    r->hal.contact_rad[1] = 0.055f;
+    r->hal.contact_rad[2] = 0.060f;
+    r->core.boot(r->tables);
+    ASSERT_EQ(r->core.start_grasp(GraspMode::kToForceLimit, 0, 1.5f), CommandResult::kOk);
+  }
+  int steps = 0, fits = 0, contact_ticks = 0;
+  for (int k = 0; k < 3000; ++k) {
+    all.tick();
+    spare.hal.time_us += 1000;
+    spare.core.heartbeat();
+    spare.core.control_tick();
+    // Three steps a tick: a location fit on the synthetic tables (three
+    // columns) is three; a sweep behind it waits for the next tick.
+    for (int n = 0; n < 3; ++n) {
+      const sensing::BackgroundStep b = spare.core.background_step();
+      if (b.work == sensing::FitWork::kNone) break;
+      ++steps;
+      fits += b.work == sensing::FitWork::kLocationFit && b.finished ? 1 : 0;
+    }
+    ASSERT_EQ(spare.hal.position, all.hal.position) << "tick " << k;
+    ASSERT_EQ(spare.core.state(), all.core.state()) << "tick " << k;
+    for (int i = 0; i < kFingerCount; ++i) {
+      ASSERT_EQ(spare.core.sensing().finger(i).model.force_n,
+                all.core.sensing().finger(i).model.force_n)
+          << "tick " << k << " finger " << i;
+    }
+    contact_ticks += spare.core.sensing().finger(0).contact ? 1 : 0;
+  }
+  EXPECT_EQ(all.core.state(), State::kHolding);
+  EXPECT_GT(contact_ticks, 100);
+  EXPECT_GE(fits, kFingerCount * 2);
+  EXPECT_GT(steps, 3 * fits);  // the sweeps' steps too
+  EXPECT_EQ(spare.core.sensing().late_results(), 0u);
+  // Nothing waits once the work has been done: the loop may sleep.
+  while (spare.core.background_step().work != sensing::FitWork::kNone) {
+  }
+  EXPECT_FALSE(spare.core.sensing().background_waiting());
+}
+
 TEST(GripperCore, ForceLimitNotReachedWithinTheTravelHoldsWithATravelEndEvent) {
   Rig r;
   r.core.boot(r.tables);
