@@ -441,7 +441,11 @@ void FingerSensing::record_levels(const SensingTables& t, const Derived& d, std:
           fixed::divide_u64_by_u32(magnitude, static_cast<std::uint32_t>(rise)));
       a = static_cast<std::int32_t>(last_level_x_ + (step < 0 ? -moved : moved));
     }
-    level_turn_[levels_seen_++] = a;
+    // As the fits take it: fit units since level 0's turn.
+    if (levels_seen_ == 0) first_level_turn_ = a;
+    level_phi_[levels_seen_] =
+        levels_seen_ == 0 ? 0 : fit_units(static_cast<std::int64_t>(a) - first_level_turn_);
+    ++levels_seen_;
     crossed = true;
   }
   last_level_x_ = x;
@@ -466,7 +470,7 @@ constexpr int kMinObjectLevels = 5;
 // the location and C are fitted together, per neighbouring pair of columns
 // (s₀ between them at u), with φ₀ free: least squares in (u, C) after
 // centring.
-bool fit_object_pair(const SensingTables& t, int j, int n_seen, const std::int32_t* level_turn,
+bool fit_object_pair(const SensingTables& t, int j, int n_seen, const std::int32_t* level_phi,
                      float* best_var, ObjectEstimate* best) {
   int n = n_seen;
   if (n > t.column_levels[j]) n = t.column_levels[j];
@@ -487,8 +491,7 @@ bool fit_object_pair(const SensingTables& t, int j, int n_seen, const std::int32
   std::int32_t e[kMaxLevels], d[kMaxLevels];
   std::int64_t se = 0, sd = 0, see = 0, sdd = 0, sde = 0;
   for (int k = 0; k < n; ++k) {
-    e[k] = fit_units(static_cast<std::int64_t>(level_turn[k]) - level_turn[0]) -
-           static_cast<std::int32_t>(r0[k]) * (1 << kFitShift);
+    e[k] = level_phi[k] - static_cast<std::int32_t>(r0[k]) * (1 << kFitShift);
     d[k] = (static_cast<std::int32_t>(r1[k]) - r0[k]) * (1 << kFitShift);
     se += e[k];
     sd += d[k];
@@ -589,9 +592,9 @@ void ObjectSweep::start(std::uint8_t level_count) {
   best = ObjectEstimate{};
 }
 
-bool ObjectSweep::step(const SensingTables& t, const std::int32_t* level_turn) {
+bool ObjectSweep::step(const SensingTables& t, const std::int32_t* level_phi) {
   if (next_pair < 0 || next_pair + 1 >= t.column_count) return true;
-  fit_object_pair(t, next_pair, levels, level_turn, &best_var, &best);
+  fit_object_pair(t, next_pair, levels, level_phi, &best_var, &best);
   return ++next_pair + 1 >= t.column_count;
 }
 
@@ -627,7 +630,7 @@ void FingerSensing::step_object_fit_now(const SensingTables& t, bool drive_movin
     object_sweep_.next_pair = -1;
     return;
   }
-  if (object_sweep_.step(t, level_turn_)) {
+  if (object_sweep_.step(t, level_phi_)) {
     take_object_sweep(t, object_sweep_);
     object_sweep_.next_pair = -1;
   }
@@ -670,6 +673,57 @@ float object_stiffness_n_per_mm(const ObjectEstimate& e) {
              : 0.0f;
 }
 
+namespace {
+
+// The location fit's one-parameter solve for a pair (docs/sensing.md §4),
+// from n × its centred sums: U = u · 2^kFitShift = cde / cdd, clamped to
+// [0, 2^kFitShift]; the residual sse = cee − 2U·cde + U²·cdd, cee − cde²/cdd
+// inside. In integers: U in Q32 by two 64/32 divides, cde·U by 32-bit
+// partial products; exact but for U's last bit and the divisor's
+// normalisation (2^-31 of cde²/cdd).
+struct PairSolve {
+  std::uint64_t u_q32 = 0;  // U · 2^32
+  std::uint64_t sse = 0;
+};
+
+PairSolve solve_pair(std::int64_t cdd, std::int64_t cde, std::int64_t cee) {
+  constexpr std::int64_t kUMax = std::int64_t{1} << kFitShift;
+  PairSolve r;
+  if (cdd <= 0 || cde <= 0) {  // U = 0
+    r.sse = cee > 0 ? static_cast<std::uint64_t>(cee) : 0;
+    return r;
+  }
+  if (cde >= kUMax * cdd) {  // U = 2^kFitShift: cee − U·(2·cde − U·cdd), >= 0
+    r.u_q32 = static_cast<std::uint64_t>(kUMax) << 32;
+    const std::int64_t v = cee - kUMax * (2 * cde - kUMax * cdd);
+    r.sse = v > 0 ? static_cast<std::uint64_t>(v) : 0;
+    return r;
+  }
+  // cdd < 2^44 and cde < 2^10 · cdd (n <= 20 levels, kFitMaxUnits): the
+  // divisor to 32 bits, the dividend with it.
+  auto den = static_cast<std::uint64_t>(cdd);
+  auto num = static_cast<std::uint64_t>(cde);
+  const int bits = 64 - fixed::leading_zeros(den);
+  const int shift = bits > 32 ? bits - 32 : 0;
+  den >>= shift;
+  num >>= shift;
+  const auto d32 = static_cast<std::uint32_t>(den);
+  const std::uint32_t whole = fixed::divide_u64_by_u32(num, d32);            // < 2^kFitShift
+  const std::uint64_t rest = num - static_cast<std::uint64_t>(whole) * d32;  // < d32
+  const std::uint32_t part = fixed::divide_u64_by_u32(rest << 32, d32);
+  r.u_q32 = (static_cast<std::uint64_t>(whole) << 32) | part;
+  // cde · U / 2^32 (<= cee < 2^63) from 32-bit halves.
+  const auto c = static_cast<std::uint64_t>(cde);
+  const std::uint64_t c1 = c >> 32, c0 = c & 0xFFFFFFFFu;
+  const std::uint64_t u1 = whole, u0 = part;
+  const std::uint64_t p = ((c1 * u1) << 32) + c1 * u0 + c0 * u1 + ((c0 * u0) >> 32);
+  const auto e = static_cast<std::uint64_t>(cee);
+  r.sse = e > p ? e - p : 0;
+  return r;
+}
+
+}  // namespace
+
 bool FingerSensing::wants_location_fit(LocationFitJob* job) {
   if (!fit_pending_ || !out_.contact) return false;
   fit_pending_ = false;
@@ -678,19 +732,17 @@ bool FingerSensing::wants_location_fit(LocationFitJob* job) {
   // the fit would be pushed onto far ones: the location stays as found.
   if (n < 2 || (fitted_ && n > fit_levels_)) return false;
   job->levels = static_cast<std::uint8_t>(n);
-  for (int k = 1; k < n; ++k)
-    job->phi[k] = fit_units(static_cast<std::int64_t>(level_turn_[k]) - level_turn_[0]);
   job->slope_counts_per_rad = std::fabs(wide_.slope_counts_per_rad());
   job->next_pair = 0;
   job->best_j = -1;
-  job->best_sse = kInfinity;
+  job->best_sse = UINT64_MAX;
   job->best_u = 0.0f;
-  job->best_spread = 0.0f;
+  job->best_spread = 0;
   job->count = 0;
   return true;
 }
 
-bool FingerSensing::LocationFitJob::step(const SensingTables& t) {
+bool FingerSensing::LocationFitJob::step(const SensingTables& t, const std::int32_t* phi) {
   // Each column predicts the turn since contact at which every level is
   // reached; the contact angle is an unknown offset. Between columns j and
   // j+1 the prediction is interpolated linearly in u (as the force is), so
@@ -698,7 +750,6 @@ bool FingerSensing::LocationFitJob::step(const SensingTables& t) {
   // least-squares fit in closed form (docs/sensing.md §4). One pair a step
   // (those that do not reach the levels are passed over).
   static_assert(kMaxLevels <= 20, "the fit's 64-bit sums hold at most 20 levels");
-  constexpr float kUMax = static_cast<float>(1 << kFitShift);
   const int n = levels;
   const std::int64_t nn = n;
   while (next_pair + 1 < t.column_count) {
@@ -720,20 +771,17 @@ bool FingerSensing::LocationFitJob::step(const SensingTables& t) {
       sdd += static_cast<std::int64_t>(d) * d;
       sde += static_cast<std::int64_t>(e) * d;
     }
-    // n × the centred sums, exactly.
-    const float cdd = static_cast<float>(nn * sdd - static_cast<std::int64_t>(sd) * sd);
-    const float cde = static_cast<float>(nn * sde - se * sd);
-    const float cee = static_cast<float>(nn * see - se * se);
-    // U = u · 2^kFitShift (e is in units 2^kFitShift finer than Δ).
-    float uu = cdd > 0.0f ? cde / cdd : 0.0f;
-    float sse;
-    if (uu > 0.0f && uu < kUMax) {
-      sse = cee - uu * cde;
-    } else {
-      uu = clampf(uu, 0.0f, kUMax);
-      sse = cee - 2.0f * uu * cde + uu * uu * cdd;
-    }
-    const float u = uu * (1.0f / kUMax);
+    // n × the centred sums, exactly; then the solve in integers too
+    // (docs/qemu.md §4: in float it was three quarters of the fit's cost).
+    const std::int64_t cdd = nn * sdd - static_cast<std::int64_t>(sd) * sd;  // >= 0
+    const std::int64_t cde = nn * sde - se * sd;
+    const std::int64_t cee = nn * see - se * se;  // >= 0
+    const PairSolve solve = solve_pair(cdd, cde, cee);
+    // Residuals below 2^12 units² (n × (2·10⁻⁸ rad)², far below a level's
+    // scatter) are the solve's rounding: such fits tie, and the first pair
+    // wins, as an exact fit of two levels (every pair that brackets them)
+    // would.
+    const std::uint64_t sse = solve.sse >> 12 << 12;
     // Keep the kHypotheses smallest, sorted (insertion into a tiny array).
     int at = count < kHypotheses ? count++ : kHypotheses;
     while (at > 0 && hyp_sse[at - 1] > sse) {
@@ -743,15 +791,20 @@ bool FingerSensing::LocationFitJob::step(const SensingTables& t) {
       }
       --at;
     }
-    if (at < kHypotheses) {
-      hyp_sse[at] = sse;
-      hyp_column[at] = static_cast<float>(j) + u;
-    }
-    if (sse < best_sse) {
-      best_sse = sse;
-      best_u = u;
-      best_spread = cdd;
-      best_j = static_cast<std::int8_t>(j);
+    const bool best = sse < best_sse;
+    if (at < kHypotheses || best) {
+      // u = U / 2^kFitShift, U in Q32.
+      const float u = static_cast<float>(solve.u_q32) * (1.0f / 4398046511104.0f);
+      if (at < kHypotheses) {
+        hyp_sse[at] = sse;
+        hyp_column[at] = static_cast<float>(j) + u;
+      }
+      if (best) {
+        best_sse = sse;
+        best_u = u;
+        best_spread = static_cast<std::uint64_t>(cdd);
+        best_j = static_cast<std::int8_t>(j);
+      }
     }
     break;
   }
@@ -768,8 +821,8 @@ bool FingerSensing::LocationFitJob::finish(const SensingTables& t, float level_s
   const float inv_n = 1.0f / static_cast<float>(n);
   const float e_unit = kRotationScale / static_cast<float>(1 << kFitShift);
   const float sse_scale = e_unit * e_unit * inv_n;
-  const float sse = best_sse * sse_scale;
-  const float spread = best_spread * kRotationScale * kRotationScale * inv_n;
+  const float sse = static_cast<float>(best_sse) * sse_scale;
+  const float spread = static_cast<float>(best_spread) * kRotationScale * kRotationScale * inv_n;
   fit->column = static_cast<float>(best_j) + best_u;
   fit->first_contact_s_mm = column_s(t, fit->column);
   const std::uint8_t a = t.column_levels[best_j], b = t.column_levels[best_j + 1];
@@ -790,7 +843,7 @@ bool FingerSensing::LocationFitJob::finish(const SensingTables& t, float level_s
     fit->hypotheses.column[h] = hyp_column[h];
     // exp(−Δsse / 2σ²) in integers (libm's expf costs the M3 hundreds of
     // instructions; fixed::exp_negative_q30 is within 2·10⁻⁷).
-    const float v = (hyp_sse[h] - hyp_sse[0]) * sse_scale * inv_two_var;
+    const float v = static_cast<float>(hyp_sse[h] - hyp_sse[0]) * sse_scale * inv_two_var;
     const std::int32_t v_q24 = fixed::to_fixed(v > 0.0f ? v : 0.0f, 24);
     fit->hypotheses.weight[h] =
         fixed::scaled_to_float<30>(fixed::exp_negative_q30(static_cast<std::uint32_t>(v_q24)));
@@ -829,7 +882,7 @@ void FingerSensing::take_readout(const Readout& readout) {
 void FingerSensing::fit_location_now(const SensingTables& t, const Derived& d) {
   LocationFitJob job;
   if (!wants_location_fit(&job)) return;
-  while (job.step(t)) {
+  while (job.step(t, level_phi_)) {
   }
   LocationFit fit;
   if (!job.finish(t, d.level_sigma_counts, &fit)) return;
@@ -1703,6 +1756,7 @@ void GripperSensing::reset() {
   derived_for_ = nullptr;
   object_turn_ = 0;
   paper_turn_ = 0;
+  readout_turn_ = 0;
   updates_ = 0;
   fit_job_ = FitJob{};
   sweep_job_ = SweepJob{};
@@ -1747,7 +1801,7 @@ void GripperSensing::take_results(const SensingTables& tables) {
   // finished it (docs/sensing.md §8); one not finished by then is taken at
   // the first update after it finishes, and counted.
   FitJob& job = fit_job_;
-  if (job.work != FitWork::kNone && updates_ >= job.due) {
+  if (job.work != FitWork::kNone && reached(job.due)) {
     if (!job.done) {
       if (updates_ == job.due) ++late_results_;
     } else {
@@ -1764,7 +1818,7 @@ void GripperSensing::take_results(const SensingTables& tables) {
     }
   }
   SweepJob& sweep = sweep_job_;
-  if (sweep.busy && updates_ >= sweep.due) {
+  if (sweep.busy && reached(sweep.due)) {
     if (!sweep.done) {
       if (updates_ == sweep.due) ++late_results_;
     } else {
@@ -1791,13 +1845,17 @@ void GripperSensing::ask_for_work(const SensingTables& tables) {
           f.interval_from(tables, derived_, f.readout_.below < 0 ? 0 : f.readout_.below));
       break;
     }
-    for (int i = 0; i < kFingerCount && job.work == FitWork::kNone; ++i) {
+    // The read-outs in turn: one finger's signal chattering across a level
+    // would otherwise keep another's waiting.
+    for (int n = 0, i = readout_turn_; n < kFingerCount && job.work == FitWork::kNone;
+         ++n, i = i + 1 < kFingerCount ? i + 1 : 0) {
       FingerSensing& f = fingers_[i];
       if (!f.out_.contact || !f.fitted_ || f.readout_wanted_ < 0) continue;
       job.work = FitWork::kReadout;
       job.finger = static_cast<std::uint8_t>(i);
+      readout_turn_ = static_cast<std::uint8_t>(i + 1 < kFingerCount ? i + 1 : 0);
       job.below = f.readout_wanted_;
-      job.hypotheses = f.hypotheses_;
+      job.fit.hypotheses = f.hypotheses_;  // the read-out's, in the fit's place
     }
     if (job.work != FitWork::kNone) {
       job.generation = fingers_[job.finger].generation_;
@@ -1818,7 +1876,6 @@ void GripperSensing::ask_for_work(const SensingTables& tables) {
     sweep.finger = static_cast<std::uint8_t>(i);
     sweep.generation = f.generation_;
     sweep.due = updates_ + kObjectSweepLatencyUpdates;
-    for (int k = 0; k < f.levels_seen_; ++k) sweep.level_turn[k] = f.level_turn_[k];
     sweep.sweep.start(f.levels_seen_);
     object_turn_ = static_cast<std::uint8_t>(i + 1 < kFingerCount ? i + 1 : 0);
   }
@@ -1831,7 +1888,7 @@ BackgroundStep GripperSensing::background_step(const SensingTables& tables) {
   if (job.work != FitWork::kNone && !job.done) {
     step.work = job.work;
     if (!job.pairs_done) {
-      job.pairs_done = !job.location.step(tables);
+      job.pairs_done = !job.location.step(tables, fingers_[job.finger].level_phi_);
       return step;
     }
     if (job.work == FitWork::kLocationFit) {
@@ -1839,7 +1896,7 @@ BackgroundStep GripperSensing::background_step(const SensingTables& tables) {
       if (job.fitted)
         FingerSensing::build_readout(tables, derived_, job.fit.hypotheses, job.below, &job.readout);
     } else {
-      FingerSensing::build_readout(tables, derived_, job.hypotheses, job.below, &job.readout);
+      FingerSensing::build_readout(tables, derived_, job.fit.hypotheses, job.below, &job.readout);
     }
     job.done = true;
     step.finished = true;
@@ -1848,7 +1905,7 @@ BackgroundStep GripperSensing::background_step(const SensingTables& tables) {
   SweepJob& sweep = sweep_job_;
   if (sweep.busy && !sweep.done) {
     step.work = FitWork::kObjectSweep;
-    sweep.done = sweep.sweep.step(tables, sweep.level_turn);
+    sweep.done = sweep.sweep.step(tables, fingers_[sweep.finger].level_phi_);
     step.finished = sweep.done;
   }
   return step;

@@ -689,7 +689,16 @@ struct GripperRun {
   std::uint32_t late = 0;
 };
 
-GripperRun run_gripper(const SensingTables& t, const Stream& s, int ticks, Background mode) {
+}  // namespace
+
+struct GripperSensingTestAccess {
+  static void set_update_count(GripperSensing& g, std::uint32_t n) { g.updates_ = n; }
+};
+
+namespace {
+
+GripperRun run_gripper(const SensingTables& t, const Stream& s, int ticks, Background mode,
+                       int wrap_at = -1) {
   GripperSensing g;
   GripperRun r;
   std::int32_t microsteps = 0;
@@ -702,6 +711,10 @@ GripperRun run_gripper(const SensingTables& t, const Stream& s, int ticks, Backg
   for (int k = 0; k < ticks; ++k) {
     const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
     const std::uint16_t codes[kFingerCount] = {code, code, code};
+    // The count started so that it wraps at update wrap_at: results come
+    // due across it.
+    if (k == 0 && wrap_at >= 0)
+      GripperSensingTestAccess::set_update_count(g, 0u - static_cast<std::uint32_t>(wrap_at));
     g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
     if (mode == Background::kAll || (mode == Background::kEverySecond && k % 2 == 1)) {
       while (step()) {
@@ -760,7 +773,12 @@ TEST(GripperSensing, TheFitsRunInTheBackgroundAndReadAsALoneFingersDo) {
   EXPECT_GE(g.jobs[static_cast<int>(FitWork::kObjectSweep)], kFingerCount);
   EXPECT_EQ(g.late, 0u);
   // Only the ticks a fit is on its way, a few at each of the levels.
-  EXPECT_LT(late_ticks, 4 * static_cast<int>(kFitLatencyUpdates) * t.level_count);
+  // A tick is late only while a fit is on its way: the three fingers' fits
+  // of one level queue, each kFitLatencyUpdates long, so at most that many
+  // ticks a job (its read-out built for the signal's interval: built for
+  // another, it would be later still).
+  EXPECT_LE(late_ticks,
+            static_cast<int>(kFitLatencyUpdates) * g.jobs[static_cast<int>(FitWork::kLocationFit)]);
   EXPECT_GT(late_ticks, 0) << "the fits should come in some updates after their level";
   const FingerReadout& last = lone.readouts.back();
   for (int i = 0; i < kFingerCount; ++i) {
@@ -809,6 +827,31 @@ TEST(GripperSensing, ResultsComeInAtTheirDueUpdateWhenTheBackgroundRan) {
   }
 }
 
+// The update count wraps (after 49.7 days at 1 kHz without a reset); a
+// result due across the wrap still comes in at its update.
+TEST(GripperSensing, ResultsDueAcrossTheCountsWrapComeInAtTheirUpdate) {
+  const SensingTables t = tables_with_levers();
+  Stream s;
+  s.stop_after = 1100;
+  const GripperRun plain = run_gripper(t, s, 1400, Background::kAll);
+  for (const int wrap_at : {1090, 1120}) {  // sweeps on their way across it
+    const GripperRun all = run_gripper(t, s, 1400, Background::kAll, wrap_at);
+    const GripperRun later = run_gripper(t, s, 1400, Background::kEverySecond, wrap_at);
+    EXPECT_EQ(all.late, 0u);
+    EXPECT_EQ(later.late, 0u);
+    for (size_t k = 0; k < plain.readouts.size(); ++k) {
+      for (size_t i = 0; i < kFingerCount; ++i) {
+        const FingerReadout& x = plain.readouts[k][i];
+        for (const GripperRun* run : {&all, &later}) {
+          const FingerReadout& y = run->readouts[k][i];
+          ASSERT_EQ(y.model.force_n, x.model.force_n) << "tick " << k << " finger " << i;
+          ASSERT_EQ(y.object.levels, x.object.levels) << "tick " << k << " finger " << i;
+        }
+      }
+    }
+  }
+}
+
 // A result for a contact that has ended is dropped: the fit a level of the
 // first contact asked for, run only once a second contact has begun (a
 // board that fell far behind), must not land on the second one, which has
@@ -853,6 +896,167 @@ TEST(GripperSensing, AResultForAnEndedContactIsDropped) {
   EXPECT_GT(checked, 10);
   // The second contact's own fits came in later.
   EXPECT_EQ(g.finger(0).model.flags & kFlagLocationPending, 0);
+}
+
+// The three fingers on one rope signal driven by a schedule of microstep
+// steps per tick (the stream's object at 0.05 rad, kSlope[1]).
+struct Scheduled {
+  SensingTables t = tables_with_levers();
+  GripperSensing g;
+  DriveTracker drive;
+  std::int32_t microsteps = 0;
+  int k = 0;
+  const FingerReadout& tick(int step) {
+    microsteps += step;
+    drive.update(t, microsteps);
+    const float turn = drive.finger_angle_rad() - 0.05f;
+    const float counts = turn > 0.0f ? kSlope[1] * turn : 0.0f;
+    const auto code = static_cast<std::uint16_t>(std::round(2048.3f + counts));
+    const std::uint16_t codes[kFingerCount] = {code, code, code};
+    g.update(t, microsteps, codes, static_cast<std::uint32_t>(k++) * 1000u);
+    return g.finger(0);
+  }
+};
+
+// An object sweep asked for while holding, run only after the contact has
+// ended (a board that fell far behind), is dropped: no object estimate on
+// a released finger, none on the next contact before its own sweep.
+TEST(GripperSensing, ASweepForAnEndedContactIsDropped) {
+  Scheduled r;
+  for (int n = 0; n < 300; ++n) r.tick(0);
+  for (int n = 0; n < 900; ++n) {  // closing past six levels, the fits done as they come
+    r.tick(4);
+    r.g.finish_background(r.t);
+  }
+  ASSERT_TRUE(r.g.finger(0).contact);
+  for (int n = 0; n < 100; ++n) r.tick(0);  // holding: a sweep is asked for, and not run
+  ASSERT_TRUE(r.g.background_waiting());
+  ASSERT_EQ(r.g.finger(0).object.levels, 0);
+  int opened = 0;
+  while (r.g.finger(0).contact && opened < 2000) {
+    r.tick(-4);
+    ++opened;
+  }
+  ASSERT_FALSE(r.g.finger(0).contact);
+  r.g.finish_background(r.t);
+  for (int n = 0; n < 200; ++n) {
+    const FingerReadout& o = r.tick(-4);
+    ASSERT_EQ(o.object.levels, 0) << "released, tick " << n;
+    r.g.finish_background(r.t);
+  }
+  EXPECT_GT(r.g.late_results(), 0u);
+  bool touched = false;
+  for (int n = 0; n < 1500; ++n) {
+    const FingerReadout& o = r.tick(4);
+    touched = touched || o.contact;
+    ASSERT_EQ(o.object.levels, 0) << "closing again, tick " << n;
+    r.g.finish_background(r.t);
+  }
+  EXPECT_TRUE(touched);
+}
+
+// A sweep for levels that have changed since it was asked for is dropped
+// too: a new level asks for another.
+TEST(GripperSensing, ASweepForLevelsThatHaveChangedIsDropped) {
+  Scheduled r;
+  for (int n = 0; n < 300; ++n) r.tick(0);
+  for (int n = 0; n < 900; ++n) {
+    r.tick(4);
+    r.g.finish_background(r.t);
+  }
+  for (int n = 0; n < 100; ++n) r.tick(0);  // a sweep asked for, not run
+  ASSERT_TRUE(r.g.background_waiting());
+  // Closing on until a new level: the sweep's levels are old by then.
+  const float signal = r.g.finger(0).rope_counts;
+  float next = 0.0f;
+  for (int lv = 0; lv < r.t.level_count; ++lv)
+    if (r.t.level_counts[lv] > signal) {
+      next = r.t.level_counts[lv];
+      break;
+    }
+  ASSERT_GT(next, 0.0f);
+  int moved = 0;
+  while (r.g.finger(0).rope_counts < next + 1.0f && moved < 3000) {
+    r.tick(4);
+    ++moved;
+  }
+  r.g.finish_background(r.t);
+  for (int n = 0; n < 20; ++n) {
+    const FingerReadout& o = r.tick(4);
+    ASSERT_EQ(o.object.levels, 0) << "tick " << n;
+    r.g.finish_background(r.t);
+  }
+  // Holding again: the new sweep comes in, on every level.
+  for (int n = 0; n < 200; ++n) {
+    r.tick(0);
+    r.g.finish_background(r.t);
+  }
+  EXPECT_GT(r.g.finger(0).object.levels, 5);
+}
+
+// reset() forgets the jobs on their way: the next grasp reads as on a
+// fresh GripperSensing, bit for bit.
+TEST(GripperSensing, AResetForgetsTheJobsOnTheirWay) {
+  for (int reset_at : {905, 1110, 1150}) {
+    Scheduled a, b;
+    for (int n = 0; n < reset_at || !a.g.background_waiting(); ++n) {
+      a.tick(n < 300 ? 0 : (n < 1100 ? 4 : 0));
+      a.g.background_step(a.t);  // a step an update: jobs half done
+      ASSERT_LT(n, 5000);
+    }
+    a.g.reset(a.t);
+    a.microsteps = 0;
+    a.drive = DriveTracker{};
+    a.k = 0;
+    for (int n = 0; n < 1400; ++n) {
+      const int step = n < 300 ? 0 : (n < 1100 ? 4 : 0);
+      const FingerReadout& x = a.tick(step);
+      const FingerReadout& y = b.tick(step);
+      a.g.finish_background(a.t);
+      b.g.finish_background(b.t);
+      ASSERT_EQ(x.model.force_n, y.model.force_n) << "reset at " << reset_at << ", tick " << n;
+      ASSERT_EQ(x.object.compliance_mm_per_n, y.object.compliance_mm_per_n) << n;
+    }
+    EXPECT_GT(b.g.finger(0).object.levels, 0);
+  }
+}
+
+// Past the levels the fitted pair of columns reaches the fit stops (§4),
+// and the read-out's quadratics for each new interval come alone, a job
+// of their own; until one is in, the force is held at the last interval's
+// end (the quadratic is not read past the interval it was built for).
+TEST(GripperSensing, PastTheFittedLevelsTheReadOutsComeAlone) {
+  Scheduled r;
+  for (int j = 0; j < r.t.column_count; ++j) r.t.column_levels[j] = 4;
+  r.g.reset(r.t);
+  FingerSensing lone;
+  DriveTracker lone_drive;
+  int readouts = 0, held = 0;
+  for (int n = 0; n < 2000; ++n) {
+    const int step = n < 300 ? 0 : 4;
+    const FingerReadout& o = r.tick(step);
+    lone_drive.update(r.t, r.microsteps);
+    const float counts = std::max(0.0f, kSlope[1] * (lone_drive.finger_angle_rad() - 0.05f));
+    const FingerReadout& l =
+        lone.update(r.t, lone_drive, static_cast<std::uint16_t>(std::round(2048.3f + counts)),
+                    static_cast<std::uint32_t>(n) * 1000u);
+    ASSERT_EQ(o.rope_counts, l.rope_counts) << n;
+    // Past the table (its four levels) every interval's read-out is the
+    // same straight line: only the hold while one is on its way differs.
+    if (o.rope_counts > r.t.level_counts[5] && o.model.force_n < l.model.force_n * (1.0f - 1e-4f))
+      ++held;
+    for (;;) {
+      const BackgroundStep b = r.g.background_step(r.t);
+      if (b.work == FitWork::kNone) break;
+      readouts += b.work == FitWork::kReadout && b.finished ? 1 : 0;
+    }
+  }
+  ASSERT_GT(r.g.finger(0).rope_counts, r.t.level_counts[8]);
+  EXPECT_GE(readouts, kFingerCount * 4);  // intervals 5 … 9 at least, each finger
+  EXPECT_GT(held, 0);
+  EXPECT_LE(held, static_cast<int>(kFitLatencyUpdates) * readouts);
+  EXPECT_NEAR(r.g.finger(0).model.force_n, lone.readout().model.force_n,
+              1e-5f * lone.readout().model.force_n);
 }
 
 // A per-finger calibration's scales (1 + tables.finger_force_correction)

@@ -199,7 +199,7 @@ struct ObjectSweep {
   ObjectEstimate best;
   void start(std::uint8_t level_count);
   // One pair; true when it was the last.
-  bool step(const SensingTables& t, const std::int32_t* level_turn);
+  bool step(const SensingTables& t, const std::int32_t* level_phi);
 };
 
 class FingerSensing {
@@ -231,20 +231,22 @@ class FingerSensing {
     std::uint8_t flags = kFlagNone;  // not observable
     bool poor = false;               // χ > 5
   };
-  // The location fit over the column pairs, a pair a step, on its own copy
-  // of what it reads (the tick goes on while it runs).
+  // The location fit over the column pairs, a pair a step, on the
+  // finger's first `levels` level_phi_ (written once a contact; a result
+  // for an ended contact is dropped) and its own copy of the slope.
   struct LocationFitJob {
     std::uint8_t levels = 0;
-    std::int32_t phi[kMaxLevels] = {};  // level turns since level 0, fit units
     float slope_counts_per_rad = 0.0f;  // |the wide line's slope| when asked
     std::int8_t next_pair = 0;
     std::int8_t best_j = -1;
-    float best_sse = 0.0f, best_u = 0.0f, best_spread = 0.0f;
+    std::uint64_t best_sse = 0;  // n × the residual, fit units² (the solve's)
+    float best_u = 0.0f;
+    std::uint64_t best_spread = 0;  // n × Σ(Δ − Δ̄)², table units²
     std::uint8_t count = 0;
-    float hyp_sse[kHypotheses] = {};
+    std::uint64_t hyp_sse[kHypotheses] = {};
     float hyp_column[kHypotheses] = {};
     // One pair; false when every pair has been fitted.
-    bool step(const SensingTables& t);
+    bool step(const SensingTables& t, const std::int32_t* phi);
     // The result from the pairs; false if no pair reaches the levels.
     bool finish(const SensingTables& t, float level_sigma_counts, LocationFit* fit) const;
   };
@@ -354,10 +356,14 @@ class FingerSensing {
   std::int32_t last_smoothed_line_ = 0;
   // The turn since contact at which the smoothed signal first crossed each level.
   std::uint8_t levels_seen_ = 0;
-  std::int32_t level_turn_[kMaxLevels] = {};  // turn since contact, 2^-30 rad
-  float column_ = 0.0f;                       // fitted first-contact position, in column units
-  float first_contact_s_mm_ = 0.0f;           // column_ as an arc length
-  std::uint8_t model_node_ = 0;  // the contact node nearest the model's position, last tick
+  // Each level's crossing as the fits take it: the turn since level 0's,
+  // in fit units (2·10⁻⁸ rad; 0 for level 0), and level 0's own (2^-30 rad).
+  // Written once a contact: a background job reads them as they are.
+  std::int32_t level_phi_[kMaxLevels] = {};
+  std::int32_t first_level_turn_ = 0;
+  float column_ = 0.0f;              // fitted first-contact position, in column units
+  float first_contact_s_mm_ = 0.0f;  // column_ as an arc length
+  std::uint8_t model_node_ = 0;      // the contact node nearest the model's position, last tick
   FitHypotheses hypotheses_;
   std::uint8_t fit_levels_ = 0;  // levels the fitted pair of columns reaches
   float sigma_s_mm_ = 0.0f;
@@ -422,6 +428,8 @@ class GripperSensing {
     }
   }
   bool background_waiting() const;
+  // The tests reach the update count (it wraps after 49.7 days at 1 kHz).
+  friend struct GripperSensingTestAccess;
   // Results an update had to wait for past their update (the board was
   // too busy to finish them in time: never in the SIL or under QEMU).
   std::uint32_t late_results() const { return late_results_; }
@@ -434,28 +442,28 @@ class GripperSensing {
   // Derived from *derived_for_ (reset() forgets it: tables replaced in place).
   const SensingTables* derived_for_ = nullptr;
   FingerSensing::Derived derived_;
-  std::uint8_t object_turn_ = 0;  // the finger whose turn it is at the object fit
-  std::uint8_t paper_turn_ = 0;   // the finger whose turn it is at the paper refresh
-  std::uint32_t updates_ = 0;
+  std::uint8_t object_turn_ = 0;   // the finger whose turn it is at the object fit
+  std::uint8_t paper_turn_ = 0;    // the finger whose turn it is at the paper refresh
+  std::uint8_t readout_turn_ = 0;  // the finger whose read-out request is looked at first
+  std::uint32_t updates_ = 0;      // wraps (49.7 days at 1 kHz): compared by difference
   std::uint32_t late_results_ = 0;
+  bool reached(std::uint32_t due) const { return static_cast<std::int32_t>(updates_ - due) >= 0; }
   // One location fit or read-out at a time, for one finger.
   struct FitJob {
     FitWork work = FitWork::kNone;  // kNone: free
     std::uint8_t finger = 0, generation = 0;
     bool pairs_done = false, done = false, fitted = false;
-    std::uint32_t due = 0;     // the update that takes the result in
-    std::int8_t below = 0;     // the interval the read-out is built for
-    FitHypotheses hypotheses;  // a read-out's (a fit's come from the fit)
+    std::uint32_t due = 0;  // the update that takes the result in
+    std::int8_t below = 0;  // the interval the read-out is built for
     FingerSensing::LocationFitJob location;
     FingerSensing::LocationFit fit;
     FingerSensing::Readout readout;
   } fit_job_;
-  // One object sweep at a time, on its own copy of the level turns.
+  // One object sweep at a time, on the finger's level_phi_.
   struct SweepJob {
     bool busy = false, done = false;
     std::uint8_t finger = 0, generation = 0;
     std::uint32_t due = 0;
-    std::int32_t level_turn[kMaxLevels] = {};
     ObjectSweep sweep;
   } sweep_job_;
 };
