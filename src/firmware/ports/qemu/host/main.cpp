@@ -209,6 +209,10 @@ CaseResult run_one(const Options& o, h::CaseKind kind, const model::GripperConfi
             work, stats[k + "_jobs"], stats[k + "_job_mean"], stats[k + "_job_max"],
             stats[k + "_steps"], stats[k + "_step_mean"], stats[k + "_step_max"]);
       }
+      std::printf(
+          "  two ticks for a fit or a read-out (the update that asks, the job, the next "
+          "update): mean %ld / max %ld instructions over %ld jobs\n",
+          stats["two_ticks_mean"], stats["two_ticks_max"], stats["two_ticks_jobs"]);
       std::printf("  background results late (never in lock-step): %ld\n", stats["late_results"]);
       if (stats["late_results"] != 0)
         result.failures.push_back("QEMU: " + std::to_string(stats["late_results"]) +

@@ -62,6 +62,10 @@ CountHistogram g_counts;
 CountRange g_phase[kPhases];
 CountRange g_work_steps[kWorkKinds];
 CountRange g_work_jobs[kWorkKinds];
+// A location fit's or a read-out's result is due kFitLatencyUpdates (2)
+// after the update that asks for it: on a board the two ticks must hold
+// that update, the job and the next update. Their sum, net, a job.
+CountRange g_two_ticks;
 
 // SysTick counts across GripperSensing::update, the window the core's probe
 // brackets; a window a SysTick wrap interrupted is left out.
@@ -80,6 +84,10 @@ class SensingTimer final : public core::SensingProbe {
     }
     const std::uint32_t counts = start_ - end;
     g_counts.add(counts);
+    const std::uint32_t net = counts > overhead_ ? counts - overhead_ : 0;
+    if (two_ticks_pending_) g_two_ticks.add(two_ticks_ + net);
+    two_ticks_pending_ = false;
+    last_update_net_ = net;
     if (core_ == nullptr) return;
     const sensing::GripperSensing& s = core_->sensing();
     bool contact = false;
@@ -101,6 +109,10 @@ class SensingTimer final : public core::SensingProbe {
     }
     if (!step.finished) return;
     if (!job_cut_[kind]) g_work_jobs[kind].add(job_counts_[kind]);
+    if (step.work != sensing::FitWork::kObjectSweep && !job_cut_[kind]) {
+      two_ticks_pending_ = true;
+      two_ticks_ = last_update_net_ + job_counts_[kind];
+    }
     job_counts_[kind] = 0;
     job_cut_[kind] = false;
   }
@@ -115,6 +127,9 @@ class SensingTimer final : public core::SensingProbe {
   std::uint32_t overhead_ = 0;
   std::uint32_t job_counts_[kWorkKinds] = {};  // the running job's steps so far, net
   bool job_cut_[kWorkKinds] = {};              // a step of it was cut by a wrap
+  std::uint32_t last_update_net_ = 0;          // the last update, net
+  bool two_ticks_pending_ = false;             // the next update closes a two-tick window
+  std::uint32_t two_ticks_ = 0;
 };
 
 SensingTimer g_timer;
@@ -216,6 +231,10 @@ void report_and_exit(const HilFirmware& fw, std::uint32_t overhead, std::uint32_
          << "_job_max=" << instructions_from_counts(jb.max());
     line.end();
   }
+  line << "ropegrip-qemu: stats two_ticks_jobs=" << g_two_ticks.count()
+       << " two_ticks_mean=" << instructions_from_counts(g_two_ticks.mean())
+       << " two_ticks_max=" << instructions_from_counts(g_two_ticks.max());
+  line.end();
   line << "ropegrip-qemu: stats late_results=" << fw.core().sensing().late_results();
   line.end();
   line << "ropegrip-qemu: stats flash_bytes=" << (address(__flash_end) - 0x0800'0000u)
