@@ -53,10 +53,11 @@ ClockTree bring_up_clocks() {
 // The sensing's fits in the tick's spare time, a step at a time (at most
 // about 15 k instructions, 0.3 ms: a tick or a byte waits at most that
 // long), until a tick or a byte is due; their results are due some updates
-// later (docs/sensing.md §8). Not inlined: main's frame stays small.
-__attribute__((noinline)) void run_background(core::GripperCore& gripper, const UsartPort& serial,
-                                              std::uint32_t done) {
-  while (g_ticks == done && !serial.rx_pending() &&
+// later (docs/sensing.md §8). Not inlined: main's frame stays small; no
+// UsartPort in its signature: cmake/stack-depth.py takes functions named
+// after the ports for the targets of indirect calls.
+__attribute__((noinline)) void run_background(core::GripperCore& gripper, std::uint32_t done) {
+  while (g_ticks == done && !(g_serial != nullptr && g_serial->rx_pending()) &&
          gripper.background_step().work != sensing::FitWork::kNone) {
   }
 }
@@ -200,7 +201,7 @@ int main() {
       }
     }
     link.poll(64);
-    run_background(gripper, serial, done);
+    run_background(gripper, done);
     // Sleep until the next interrupt unless work is waiting. With PRIMASK
     // set, an interrupt pending since the check still wakes the WFI.
     __asm__ volatile("cpsid i" ::: "memory");
