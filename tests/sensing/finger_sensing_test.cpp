@@ -852,29 +852,41 @@ TEST(GripperSensing, ResultsDueAcrossTheCountsWrapComeInAtTheirUpdate) {
   }
 }
 
-// A result for a contact that has ended is dropped: the fit a level of the
-// first contact asked for, run only once a second contact has begun (a
-// board that fell far behind), must not land on the second one, which has
-// not reached two levels yet.
-TEST(GripperSensing, AResultForAnEndedContactIsDropped) {
-  const SensingTables t = synthetic_tables();
+// The three fingers on one rope signal driven by a schedule of microstep
+// steps per tick (the stream's object at 0.05 rad, kSlope[1]).
+struct Scheduled {
+  explicit Scheduled(const SensingTables& tables = tables_with_levers()) : t(tables) {}
+  SensingTables t;
   GripperSensing g;
   DriveTracker drive;
   std::int32_t microsteps = 0;
-  int contacts = 0;
-  bool was_contact = false;
-  int checked = 0;
-  for (int k = 0; k < 2600; ++k) {
-    // Still, closing past three levels, opening until released, closing again.
-    const int step = k < 300 ? 0 : (k < 1000 ? 4 : (k < 1300 ? -4 : 4));
+  int k = 0;
+  const FingerReadout& tick(int step) {
     microsteps += step;
     drive.update(t, microsteps);
     const float turn = drive.finger_angle_rad() - 0.05f;
     const float counts = turn > 0.0f ? kSlope[1] * turn : 0.0f;
     const auto code = static_cast<std::uint16_t>(std::round(2048.3f + counts));
     const std::uint16_t codes[kFingerCount] = {code, code, code};
-    g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
-    const FingerReadout& o = g.finger(0);
+    g.update(t, microsteps, codes, static_cast<std::uint32_t>(k++) * 1000u);
+    return g.finger(0);
+  }
+};
+
+// A result for a contact that has ended is dropped: the fit a level of the
+// first contact asked for, run only once a second contact has begun (a
+// board that fell far behind), must not land on the second one, which has
+// not reached two levels yet.
+TEST(GripperSensing, AResultForAnEndedContactIsDropped) {
+  Scheduled r(synthetic_tables());
+  const SensingTables& t = r.t;
+  GripperSensing& g = r.g;
+  int contacts = 0;
+  bool was_contact = false;
+  int checked = 0;
+  for (int k = 0; k < 2600; ++k) {
+    // Still, closing past three levels, opening until released, closing again.
+    const FingerReadout& o = r.tick(k < 300 ? 0 : (k < 1000 ? 4 : (k < 1300 ? -4 : 4)));
     if (o.contact && !was_contact) {
       ++contacts;
       if (contacts == 2) {
@@ -897,26 +909,6 @@ TEST(GripperSensing, AResultForAnEndedContactIsDropped) {
   // The second contact's own fits came in later.
   EXPECT_EQ(g.finger(0).model.flags & kFlagLocationPending, 0);
 }
-
-// The three fingers on one rope signal driven by a schedule of microstep
-// steps per tick (the stream's object at 0.05 rad, kSlope[1]).
-struct Scheduled {
-  SensingTables t = tables_with_levers();
-  GripperSensing g;
-  DriveTracker drive;
-  std::int32_t microsteps = 0;
-  int k = 0;
-  const FingerReadout& tick(int step) {
-    microsteps += step;
-    drive.update(t, microsteps);
-    const float turn = drive.finger_angle_rad() - 0.05f;
-    const float counts = turn > 0.0f ? kSlope[1] * turn : 0.0f;
-    const auto code = static_cast<std::uint16_t>(std::round(2048.3f + counts));
-    const std::uint16_t codes[kFingerCount] = {code, code, code};
-    g.update(t, microsteps, codes, static_cast<std::uint32_t>(k++) * 1000u);
-    return g.finger(0);
-  }
-};
 
 // An object sweep asked for while holding, run only after the contact has
 // ended (a board that fell far behind), is dropped: no object estimate on
