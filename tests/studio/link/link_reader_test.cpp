@@ -96,6 +96,16 @@ QByteArray recorded_session(std::vector<p::Telemetry>* sent = nullptr) {
   return bytes;
 }
 
+// attach() reads a recording within the reader's time budget (10 ms) and
+// leaves the rest to the event loop: on a loaded machine, or under the
+// sanitizers, that is before the end. Until the buffer is read (or 10 s).
+void read_all(QBuffer* buffer) {
+  QElapsedTimer waited;
+  waited.start();
+  while (buffer->bytesAvailable() > 0 && waited.elapsed() < 10000)
+    QCoreApplication::processEvents();
+}
+
 TEST(LinkReader, DecodesRecordedFramesFromABuffer) {
   testing::ensure_core_app();
   std::vector<p::Telemetry> sent;
@@ -105,6 +115,7 @@ TEST(LinkReader, DecodesRecordedFramesFromABuffer) {
   LinkReader reader;
   Capture got(reader);
   reader.attach(&buffer);  // reads what is there
+  read_all(&buffer);
 
   ASSERT_EQ(got.hellos.size(), 1u);
   EXPECT_STREQ(got.hellos[0].firmware_version.data(), "ropegrip-0.1.0");
@@ -231,6 +242,7 @@ TEST(LinkReader, CountsGarbageAndKeepsEveryIntactFrame) {
   LinkReader reader;
   Capture got(reader);
   reader.attach(&buffer);
+  read_all(&buffer);
 
   EXPECT_EQ(static_cast<int>(got.telemetry.size()), intact);
   const LinkCounters& c = reader.counters();
