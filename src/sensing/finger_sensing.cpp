@@ -673,57 +673,6 @@ float object_stiffness_n_per_mm(const ObjectEstimate& e) {
              : 0.0f;
 }
 
-namespace {
-
-// The location fit's one-parameter solve for a pair (docs/sensing.md §4),
-// from n × its centred sums: U = u · 2^kFitShift = cde / cdd, clamped to
-// [0, 2^kFitShift]; the residual sse = cee − 2U·cde + U²·cdd, cee − cde²/cdd
-// inside. In integers: U in Q32 by two 64/32 divides, cde·U by 32-bit
-// partial products; exact but for U's last bit and the divisor's
-// normalisation (2^-31 of cde²/cdd).
-struct PairSolve {
-  std::uint64_t u_q32 = 0;  // U · 2^32
-  std::uint64_t sse = 0;
-};
-
-PairSolve solve_pair(std::int64_t cdd, std::int64_t cde, std::int64_t cee) {
-  constexpr std::int64_t kUMax = std::int64_t{1} << kFitShift;
-  PairSolve r;
-  if (cdd <= 0 || cde <= 0) {  // U = 0
-    r.sse = cee > 0 ? static_cast<std::uint64_t>(cee) : 0;
-    return r;
-  }
-  if (cde >= kUMax * cdd) {  // U = 2^kFitShift: cee − U·(2·cde − U·cdd), >= 0
-    r.u_q32 = static_cast<std::uint64_t>(kUMax) << 32;
-    const std::int64_t v = cee - kUMax * (2 * cde - kUMax * cdd);
-    r.sse = v > 0 ? static_cast<std::uint64_t>(v) : 0;
-    return r;
-  }
-  // cdd < 2^44 and cde < 2^10 · cdd (n <= 20 levels, kFitMaxUnits): the
-  // divisor to 32 bits, the dividend with it.
-  auto den = static_cast<std::uint64_t>(cdd);
-  auto num = static_cast<std::uint64_t>(cde);
-  const int bits = 64 - fixed::leading_zeros(den);
-  const int shift = bits > 32 ? bits - 32 : 0;
-  den >>= shift;
-  num >>= shift;
-  const auto d32 = static_cast<std::uint32_t>(den);
-  const std::uint32_t whole = fixed::divide_u64_by_u32(num, d32);            // < 2^kFitShift
-  const std::uint64_t rest = num - static_cast<std::uint64_t>(whole) * d32;  // < d32
-  const std::uint32_t part = fixed::divide_u64_by_u32(rest << 32, d32);
-  r.u_q32 = (static_cast<std::uint64_t>(whole) << 32) | part;
-  // cde · U / 2^32 (<= cee < 2^63) from 32-bit halves.
-  const auto c = static_cast<std::uint64_t>(cde);
-  const std::uint64_t c1 = c >> 32, c0 = c & 0xFFFFFFFFu;
-  const std::uint64_t u1 = whole, u0 = part;
-  const std::uint64_t p = ((c1 * u1) << 32) + c1 * u0 + c0 * u1 + ((c0 * u0) >> 32);
-  const auto e = static_cast<std::uint64_t>(cee);
-  r.sse = e > p ? e - p : 0;
-  return r;
-}
-
-}  // namespace
-
 bool FingerSensing::wants_location_fit(LocationFitJob* job) {
   if (!fit_pending_ || !out_.contact) return false;
   fit_pending_ = false;
@@ -776,7 +725,7 @@ bool FingerSensing::LocationFitJob::step(const SensingTables& t, const std::int3
     const std::int64_t cdd = nn * sdd - static_cast<std::int64_t>(sd) * sd;  // >= 0
     const std::int64_t cde = nn * sde - se * sd;
     const std::int64_t cee = nn * see - se * se;  // >= 0
-    const PairSolve solve = solve_pair(cdd, cde, cee);
+    const fixed::ClampedLineFit solve = fixed::fit_clamped_line(cdd, cde, cee, kFitShift);
     // Residuals below 2^12 units² (n × (2·10⁻⁸ rad)², far below a level's
     // scatter) are the solve's rounding: such fits tie, and the first pair
     // wins, as an exact fit of two levels (every pair that brackets them)
@@ -1061,7 +1010,8 @@ void FingerSensing::build_pending_basis(const SensingTables& t, const Derived& d
                                  : (below < t.level_count ? t.level_counts[below] - m0 : 65536.0f);
   const float d_max = width * 256.0f;
   b->width_q8 = static_cast<std::int32_t>(d_max);
-  constexpr float kQ24 = 16777216.0f, kPerQ8 = 1.0f / 256.0f, kPerQ8Squared = 1.0f / 65536.0f;
+  // Q20: weights up to ±2048 (levels a hundredth of the next gap apart).
+  constexpr float kQ20 = 1048576.0f, kPerQ8 = 1.0f / 256.0f, kPerQ8Squared = 1.0f / 65536.0f;
   for (int slot = 0; slot < 2; ++slot) {
     const int a = below - 1 - slot;
     b->first[slot] = -1;
@@ -1070,8 +1020,8 @@ void FingerSensing::build_pending_basis(const SensingTables& t, const Derived& d
     float basis[3][3];
     lagrange_about(t, a, m0, basis);
     for (int i = 0; i < 3; ++i)
-      b->weight[slot][i] = fixed::build_quadratic(kQ24 * basis[i][0], kQ24 * basis[i][1] * kPerQ8,
-                                                  kQ24 * basis[i][2] * kPerQ8Squared, d_max);
+      b->weight[slot][i] = fixed::build_quadratic(kQ20 * basis[i][0], kQ20 * basis[i][1] * kPerQ8,
+                                                  kQ20 * basis[i][2] * kPerQ8Squared, d_max);
   }
 }
 
@@ -1083,7 +1033,7 @@ namespace {
 struct PendingPoint {
   int below = 0;
   std::int32_t m_q8 = 0;               // the signal, 1/256 count, >= 0
-  std::int32_t weight_q24[2][3] = {};  // on the quadratics from levels below − 1, below − 2
+  std::int32_t weight_q20[2][3] = {};  // on the quadratics from levels below − 1, below − 2
   const std::int32_t* level_line = nullptr;
   std::int64_t ratio = -1;  // m / level 0, Q24, once asked for
 
@@ -1095,7 +1045,7 @@ struct PendingPoint {
     delta = delta < 0 ? 0 : (delta > b.width_q8 ? b.width_q8 : delta);
     for (int slot = 0; slot < 2; ++slot) {
       if (b.first[slot] < 0) continue;
-      for (int i = 0; i < 3; ++i) weight_q24[slot][i] = b.weight[slot][i].at(delta);
+      for (int i = 0; i < 3; ++i) weight_q20[slot][i] = b.weight[slot][i].at(delta);
     }
   }
   std::int32_t level(int k) const { return level_line[k] >> 6; }
@@ -1103,7 +1053,7 @@ struct PendingPoint {
     if (ratio < 0) {
       const auto x0 = static_cast<std::uint32_t>(level(0) > 0 ? level(0) : 1);
       const std::uint64_t n = static_cast<std::uint64_t>(m_q8) << 24;
-      ratio = (n >> 32) >= x0 ? INT32_MAX : fixed::divide_u64_by_u32(n, x0);
+      ratio = (n >> 32) >= x0 ? 0xFFFFFFFF : fixed::divide_u64_by_u32(n, x0);  // monotone
     }
     return ratio;
   }
@@ -1117,7 +1067,7 @@ struct PendingPoint {
     if (span > 0) {
       const std::uint64_t n = static_cast<std::uint64_t>(num) << 24;
       const auto den = static_cast<std::uint32_t>(span);
-      u = (n >> 32) >= den ? INT32_MAX : fixed::divide_u64_by_u32(n, den);
+      u = (n >> 32) >= den ? 0xFFFFFFFF : fixed::divide_u64_by_u32(n, den);  // monotone
     }
     return (static_cast<std::int64_t>(row[lo]) << 24) +
            static_cast<std::int64_t>(row[lo + 1] - row[lo]) * u;
@@ -1149,9 +1099,11 @@ struct PendingPoint {
     }
     if (levels < 3) return segment_q24(k - 1, row);
     const int a = quadratic_first(k, levels);
-    const std::int32_t* w = weight_q24[a == below - 1 ? 0 : 1];
-    return static_cast<std::int64_t>(row[a]) * w[0] + static_cast<std::int64_t>(row[a + 1]) * w[1] +
-           static_cast<std::int64_t>(row[a + 2]) * w[2];
+    const std::int32_t* w = weight_q20[a == below - 1 ? 0 : 1];
+    return (static_cast<std::int64_t>(row[a]) * w[0] +
+            static_cast<std::int64_t>(row[a + 1]) * w[1] +
+            static_cast<std::int64_t>(row[a + 2]) * w[2]) *
+           16;  // Q20 weights, Q24 values
   }
   std::int64_t position_q24(const SensingTables& t, int j, bool* beyond) {
     return value_q24(t, j, t.position[j], false, beyond);
@@ -1302,9 +1254,9 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
   // (the fit has not come in after several levels: rare) they are built
   // now, in float.
   PendingBasis built;
-  if (below >= kPendingIntervals) build_pending_basis(t, d, below, &built);
-  PendingPoint point(d.level_line, below < kPendingIntervals ? d.pending[below] : built,
-                     smoothed_line_);
+  const bool derived = below >= 1 && below <= kPendingIntervals;
+  if (!derived) build_pending_basis(t, d, below, &built);  // below the first level: no quadratic
+  PendingPoint point(d.level_line, derived ? d.pending[below - 1] : built, smoothed_line_);
   OnsetWindow window;
   const bool windowed = onset_window(t, d, &window);
   const int last = t.column_count - 1;
@@ -1342,7 +1294,7 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
   if (sum0 != 0) total_q24 += static_cast<std::int64_t>(sum0) * point.ratio_q24();
   for (int slot = 0; slot < 2; ++slot)
     for (int i = 0; i < 3; ++i)
-      total_q24 += static_cast<std::int64_t>(sum[slot][i]) * point.weight_q24[slot][i];
+      total_q24 += static_cast<std::int64_t>(sum[slot][i]) * point.weight_q20[slot][i] * 16;
   // Column 0 (u = 0) sets the flag.
   const int levels0 = t.column_levels[0];
   if (levels0 == 0 || below >= levels0) e.flags |= kFlagBeyondTable;
@@ -1423,8 +1375,8 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
     level_line[k] = k < t.level_count ? fixed::to_fixed(t.level_counts[k], 14) : INT32_MAX;
   for (int i = 0; i < kMaxContactNodes; ++i)
     node_s[i] = i < t.node_count ? fixed::to_fixed(t.nodes[i].s_mm, 16) : 0;
-  for (int below = 0; below < kPendingIntervals; ++below)  // after level_line
-    build_pending_basis(t, *this, below, &pending[below]);
+  for (int below = 1; below <= kPendingIntervals; ++below)  // after level_line
+    build_pending_basis(t, *this, below, &pending[below - 1]);
   force_corrected = false;
   for (int i = 0; i < kFingerCount; ++i) {
     force_scale[i] = 1.0f + t.finger_force_correction[i];

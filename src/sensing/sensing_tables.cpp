@@ -173,6 +173,15 @@ TablesCheck check_tables(const SensingTables& t) {
     if (!finite_in(t.level_counts[k], 0.5f, 1e5f) ||
         (k > 0 && !(t.level_counts[k] > t.level_counts[k - 1])))
       return bad("level_counts", k);
+    // The read-outs' integer quadratics (docs/sensing.md §4): levels at
+    // least 1/16 count apart and each gap within 64 times the one before,
+    // so that a Lagrange weight between three levels stays below 17.
+    if (k > 0 && t.level_counts[k] - t.level_counts[k - 1] < 0.0625f) return bad("level_counts", k);
+    if (k > 1) {
+      const float before = t.level_counts[k - 1] - t.level_counts[k - 2];
+      const float gap = t.level_counts[k] - t.level_counts[k - 1];
+      if (gap > 64.0f * before || before > 64.0f * gap) return bad("level_counts", k);
+    }
   }
   for (int j = 0; j < t.column_count; ++j) {
     if (!finite_in(t.column_s_mm[j], 0.0f, t.flank_length_mm) ||

@@ -9,6 +9,7 @@
 #include <array>
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "synthetic_tables.hpp"
 
@@ -665,6 +666,88 @@ TEST(FingerSensing, BeforeTheFitTheForceIsTheWindowsMeanAtTheSignal) {
   EXPECT_GT(past_derived, 100);
 }
 
+// The synthetic tables on other levels (the columns' values recomputed).
+SensingTables synthetic_tables_on_levels(const std::vector<float>& levels) {
+  SensingTables t = synthetic_tables();
+  t.level_count = static_cast<int>(levels.size());
+  for (int k = 0; k < t.level_count; ++k) t.level_counts[k] = levels[static_cast<size_t>(k)];
+  for (int j = 0; j < t.column_count; ++j) {
+    t.column_levels[j] = static_cast<std::uint8_t>(t.level_count);
+    for (int k = 0; k < t.level_count; ++k) {
+      const float m = t.level_counts[k];
+      t.rotation[j][k] = static_cast<std::int16_t>(std::lround(m / kSlope[j] / kRotationScale));
+      t.force[j][k] = static_cast<std::int16_t>(std::lround(m / kCountsPerN[j] / kForceScale));
+      t.position[j][k] =
+          static_cast<std::int16_t>(std::lround((t.column_s_mm[j] - 0.05f * m) / kPositionScale));
+    }
+  }
+  return t;
+}
+
+// Unevenly spaced levels (a gap 60 times the one before, as check_tables
+// allows up to 64): the Lagrange weights reach ±15, and the read-out before
+// the fit is still the window's mean at the signal on every interval.
+TEST(FingerSensing, BeforeTheFitUnevenLevelsReadTheWindowsMean) {
+  const SensingTables t =
+      synthetic_tables_on_levels({4.0f, 4.1f, 10.1f, 13.1f, 17.0f, 23.0f, 31.0f, 43.0f});
+  ASSERT_EQ(check_tables(t).status, TablesStatus::kOk);
+  Stream s;
+  s.noise = 0.0f;
+  GripperSensing g;  // no background: it reads before the fit throughout
+  DriveTracker drive;
+  std::int32_t microsteps = 0;
+  int checked = 0;
+  for (int k = 0; k < 2200; ++k) {
+    const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
+    const std::uint16_t codes[kFingerCount] = {code, code, code};
+    g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+    const FingerReadout& o = g.finger(0);
+    if (!o.contact || o.rope_counts < t.level_counts[0]) continue;
+    float best = 1e9f;
+    for (int first = 0; first < 3; ++first) {
+      for (int end = first + 1; end <= 3; ++end) {
+        float per_count = 0.0f;
+        for (int j = first; j < end; ++j) per_count += 1.0f / kCountsPerN[j];
+        const float want = o.rope_counts * per_count / static_cast<float>(end - first);
+        best = std::min(best, std::fabs(o.model.force_n - want) / want);
+      }
+    }
+    ASSERT_LT(best, 0.01f) << "signal " << o.rope_counts << " force " << o.model.force_n;
+    ++checked;
+  }
+  EXPECT_GT(checked, 500);
+  EXPECT_GT(g.finger(0).rope_counts, t.level_counts[t.level_count - 1]);
+}
+
+// One-level columns never fit (no pair reaches two levels): their force
+// past the level is proportional to the signal, up to 256 times the level
+// where the ratio saturates, and never falls as the signal rises (a
+// review: it halved at 128 times the level).
+TEST(FingerSensing, BeforeTheFitTheForceNeverFallsAsTheSignalRises) {
+  SensingTables t = synthetic_tables();
+  for (int j = 0; j < t.column_count; ++j) t.column_levels[j] = 1;
+  t.detect_threshold_counts = 1.0f;
+  Stream s;
+  s.noise = 0.0f;
+  s.slope = 8000.0f;  // counts a radian: past 256 times the level within the run
+  s.offset = 100.3f;
+  t.level_counts[0] = 4.5f;
+  const StreamRun r = feed(t, s, 3300);
+  float last = 0.0f;
+  int rising = 0;
+  for (const FingerReadout& o : r.readouts) {
+    // Past the level the onset window has no column (none reaches a
+    // second level): the force is the prior pair's.
+    if (!o.contact || o.rope_counts < 2.0f * t.level_counts[0]) continue;
+    ASSERT_NE(o.model.flags & kFlagLocationPending, 0);
+    // (The smoothed signal itself may step back by a few 10⁻⁵.)
+    ASSERT_GE(o.model.force_n, last * (1.0f - 1e-4f)) << "signal " << o.rope_counts;
+    last = o.model.force_n;
+    rising += o.rope_counts > 260.0f * t.level_counts[0] ? 1 : 0;
+  }
+  EXPECT_GT(rising, 50);
+}
+
 TEST(FingerSensing, WhilePendingThePositionIsTheNearestColumns) {
   SensingTables t = synthetic_tables();
   t.nodes[t.prior_node_index].s_mm = 30.0f;  // halfway between columns at 20 and 40 mm
@@ -834,7 +917,8 @@ TEST(GripperSensing, ResultsDueAcrossTheCountsWrapComeInAtTheirUpdate) {
   Stream s;
   s.stop_after = 1100;
   const GripperRun plain = run_gripper(t, s, 1400, Background::kAll);
-  for (const int wrap_at : {1090, 1120}) {  // sweeps on their way across it
+  // Across the first fits (from tick 820), the later ones and the sweeps.
+  for (int wrap_at = 820; wrap_at <= 1130; wrap_at += 5) {
     const GripperRun all = run_gripper(t, s, 1400, Background::kAll, wrap_at);
     const GripperRun later = run_gripper(t, s, 1400, Background::kEverySecond, wrap_at);
     EXPECT_EQ(all.late, 0u);

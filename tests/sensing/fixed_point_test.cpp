@@ -106,6 +106,94 @@ TEST(FixedPoint, IntegerQuadraticFollowsTheExactPolynomial) {
   }
 }
 
+// A slope beyond 2^31 output units a d unit does not fit 31 bits (the
+// sensing builds none: check_tables bounds the levels' spacing). Such a
+// quadratic's product overflowed 64 bits (undefined: a review found it
+// through tables with two levels a float's step apart); now it is built
+// as the steepest line, which reads without overflow (the sanitizer build
+// checks), and a slope and curvature of one sign saturate on their side,
+// monotone.
+TEST(FixedPoint, IntegerQuadraticSaturatesPastAThirtyOneBitSlope) {
+  for (const float c1 : {1e10f, -1e10f, 3e12f, -3e12f}) {
+    for (const float c2 : {0.0f, 1e3f, -1e3f, 1e6f}) {
+      const float d_max = 16777216.0f;
+      const fixed::IntegerQuadratic p = fixed::build_quadratic(0.0f, c1, c2, d_max);
+      std::int64_t last = 0;
+      for (std::int32_t d = 1; d <= 16777216; d *= 2) {
+        const double exact = static_cast<double>(c1) * d + static_cast<double>(c2) * d * d;
+        const std::int32_t v = p.at(d);
+        const bool one_sign = c2 == 0.0f || (c1 > 0) == (c2 > 0);
+        if (one_sign && exact >= 2147483647.0) {
+          ASSERT_EQ(v, INT32_MAX) << c1 << " " << c2 << " at " << d;
+        } else if (one_sign && exact <= -2147483648.0) {
+          ASSERT_EQ(v, INT32_MIN) << c1 << " " << c2 << " at " << d;
+        }
+        if (one_sign) {
+          if (c1 > 0) {
+            ASSERT_GE(v, last) << c1 << " " << c2 << " at " << d;
+          } else {
+            ASSERT_LE(v, last) << c1 << " " << c2 << " at " << d;
+          }
+        }
+        last = v;
+      }
+    }
+  }
+}
+
+// The location fit's clamped one-parameter line (docs/sensing.md §8)
+// against the exact solve in 128-bit integers and long double, over the
+// sums' whole range: U within 2^-31 of a unit, the residual within 2^-31
+// of cde²/cdd plus 2^-31 · cde, and the clamped ends exact.
+TEST(FixedPoint, TheClampedLineFitIsTheExactSolve) {
+  std::mt19937_64 rng(11);
+  int inside = 0, ends = 0, shifted = 0;
+  for (int k = 0; k < 200000; ++k) {
+    // cdd up to 2^44, cde up to 2^10 · cdd (and beyond: the top end), cee
+    // at least cde²/cdd (Cauchy–Schwarz) and below 2^63.
+    const int dd_bits = static_cast<int>(rng() % 45);
+    const std::int64_t cdd = dd_bits == 0 ? static_cast<std::int64_t>(rng() % 2)
+                                          : static_cast<std::int64_t>(rng() >> (64 - dd_bits)) |
+                                                (std::int64_t{1} << (dd_bits - 1));
+    const long double u_true = static_cast<long double>(rng() % 1200000) / 1000.0L - 50.0L;
+    const auto cde = static_cast<std::int64_t>(u_true * cdd);
+    long double floor_ee = cdd > 0 ? static_cast<long double>(cde) * cde / cdd : 0.0L;
+    if (floor_ee > 4e18L) continue;
+    const auto cee = static_cast<std::int64_t>(floor_ee) +
+                     static_cast<std::int64_t>(rng() % (std::uint64_t{1} << (rng() % 61)));
+    if (cee < 0 || static_cast<long double>(cee) > 9.2e18L) continue;
+    const fixed::ClampedLineFit f = fixed::fit_clamped_line(cdd, cde, cee, 10);
+    __extension__ typedef __int128 i128;
+    const long double got_u = static_cast<long double>(f.u_q32) / 4294967296.0L;
+    if (cdd <= 0 || cde <= 0 || cde >= 1024 * cdd) {
+      // The ends: U exact, the residual exact integer arithmetic.
+      ++ends;
+      const std::int64_t u = cdd <= 0 || cde <= 0 ? 0 : 1024;
+      const i128 sse =
+          static_cast<i128>(cee) - static_cast<i128>(2 * u) * cde + static_cast<i128>(u) * u * cdd;
+      ASSERT_EQ(got_u, static_cast<long double>(u)) << cdd << " " << cde << " " << cee;
+      ASSERT_EQ(static_cast<i128>(f.sse), sse < 0 ? 0 : sse) << cdd << " " << cde << " " << cee;
+      continue;
+    }
+    ++inside;
+    shifted += cdd >= (std::int64_t{1} << 32) ? 1 : 0;
+    const long double u = static_cast<long double>(cde) / cdd;
+    ASSERT_LE(std::fabs(got_u - u), u * 1e-9L + 1e-9L) << cdd << " " << cde;
+    // cee − cde²/cdd exactly: the quotient in 128 bits, its fraction apart.
+    const i128 square = static_cast<i128>(cde) * cde;
+    const i128 whole = square / cdd;
+    const long double fraction = static_cast<long double>(square % cdd) / cdd;
+    const long double off =
+        static_cast<long double>(static_cast<i128>(f.sse) - (static_cast<i128>(cee) - whole)) +
+        fraction;
+    const long double bound = 1.0L + (static_cast<long double>(square) / cdd + cde) / 2147483648.0L;
+    ASSERT_LE(std::fabs(off), bound) << cdd << " " << cde << " " << cee;
+  }
+  EXPECT_GT(inside, 50000);
+  EXPECT_GT(ends, 10000);
+  EXPECT_GT(shifted, 10000);  // the divisor brought to 32 bits
+}
+
 TEST(FixedPoint, SquareRootIsTheExactFloor) {
   std::mt19937_64 rng(17);
   for (int k = 0; k < 200000; ++k) {

@@ -158,6 +158,24 @@ TEST(SensingTables, AValidCrcOverInconsistentValuesIsRefusedByField) {
   c = check_tables(t);
   EXPECT_STREQ(c.field, "nodes.distance_to_tip_mm");
   EXPECT_EQ(c.index, 2);
+  // The read-outs' Lagrange weights stay small: levels at least 1/16 count
+  // apart, each gap within 64 times the one before (a review's tables had
+  // two levels a float's step apart, and weights of ±10⁶).
+  t = blob_tables();
+  t.level_counts[2] = t.level_counts[1] + 0.05f;
+  c = check_tables(t);
+  EXPECT_STREQ(c.field, "level_counts");
+  EXPECT_EQ(c.index, 2);
+  t = blob_tables();
+  const int last = t.level_count - 1;
+  t.level_counts[last] =
+      t.level_counts[last - 1] + 65.0f * (t.level_counts[last - 1] - t.level_counts[last - 2]);
+  c = check_tables(t);
+  EXPECT_STREQ(c.field, "level_counts");
+  EXPECT_EQ(c.index, last);
+  t.level_counts[last] =
+      t.level_counts[last - 1] + 63.0f * (t.level_counts[last - 1] - t.level_counts[last - 2]);
+  EXPECT_EQ(check_tables(t).status, TablesStatus::kOk);
 }
 
 TEST(SensingTables, TheConfigsFingerModuliBecomeTheForceCorrections) {

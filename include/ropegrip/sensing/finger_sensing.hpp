@@ -145,14 +145,14 @@ struct LineSmoother {
 
 class GripperSensing;
 
+// Intervals 1 … kPendingIntervals (between the first levels), whose
+// weights are derived with the tables: the read-out before the fit is on
+// them while the first fit comes in (below the first level it needs none).
+inline constexpr int kPendingIntervals = 3;
 // Before the location fit, on the interval the signal is in: the Lagrange
 // weights of the two quadratics a column there may be on (first levels
-// below − 1 and below − 2), as integer quadratics in the signal (Q24
-// against 1/256 count from the interval's start), built when the signal
-// enters the interval (docs/sensing.md §4 item 4).
-// Intervals (from the onset) whose weights are derived with the tables:
-// the read-out before the fit is on them while the first fit comes in.
-inline constexpr int kPendingIntervals = 3;
+// below − 1 and below − 2), as integer quadratics in the signal (Q20,
+// against 1/256 count from the interval's start; docs/sensing.md §4 item 4).
 struct PendingBasis {
   std::int8_t below = -1;           // −1: none
   std::int8_t first[2] = {-1, -1};  // −1: no such quadratic
@@ -260,7 +260,7 @@ class FingerSensing {
     float gate_counts = 0.0f;            // the glitch gate
     float level_sigma_counts = 0.0f;     // a smoothed reading's scatter (the fit)
     float onset_sigma_scale = 0.0f;      // 2 · noise · 2^42 (onset_window)
-    // The read-out before the fit: the weights on its first intervals.
+    // The read-out before the fit: the weights on intervals 1 … kPendingIntervals.
     PendingBasis pending[kPendingIntervals];
     std::int32_t gate_q8 = 0;                    // the same, 1/256 count
     std::int32_t gate_line = 0;                  // the same, line units (2^-14 count)

@@ -141,12 +141,19 @@ inline int fit_shift_q30(float v) {
 
 // c0 + c1·d + c2·d² (float, output units) for 0 <= d <= d_max (d_max <
 // 2^31): every intermediate of IntegerQuadratic::at stays within 64 bits.
+// A slope beyond 2^31 output units a d unit (the sensing builds none:
+// check_tables bounds the levels' spacing) becomes the steepest line of
+// its larger end's sign: safe, and saturating, not exact.
 inline IntegerQuadratic build_quadratic(float c0, float c1, float c2, float d_max) {
   IntegerQuadratic p;
   p.c0 = to_fixed(c0, 0);
   // c1 + c2·d over the range is linear: its largest magnitude is at an end.
   const float end = c1 + c2 * d_max;
   const float inner = (c1 < 0.0f ? -c1 : c1) > (end < 0.0f ? -end : end) ? c1 : end;
+  if (!(inner < 2147483648.0f && inner > -2147483648.0f)) {
+    p.c1 = inner > 0.0f ? INT32_MAX : INT32_MIN;  // NaN: the negative end
+    return p;
+  }
   const int s1 = fit_shift_q30(inner);
   p.s1 = static_cast<std::uint8_t>(s1);
   p.c1 = to_fixed(c1, s1);
@@ -156,6 +163,53 @@ inline IntegerQuadratic build_quadratic(float c0, float c1, float c2, float d_ma
   p.q = static_cast<std::uint8_t>(q);
   p.c2 = to_fixed(c2_scaled, q);
   return p;
+}
+
+// The least-squares line e = φ₀ + U·Δ with U clamped to [0, 2^u_shift],
+// from n × its centred sums cdd = nΣΔ² − (ΣΔ)² (>= 0), cde, cee (>= 0):
+// U = cde / cdd, and the residual sse = cee − 2U·cde + U²·cdd (cee −
+// cde²/cdd inside). In integers (docs/sensing.md §8): U in Q32 by two
+// 64/32 divides after cdd is brought to 32 bits, cde · U by 32-bit
+// partial products. For cdd < 2^44, cde < 2^55, cee < 2^63 (the location
+// fit's sums, n <= 20 levels) the residual is within 2^-31 of cde²/cdd
+// plus 2^-31 · cde of the exact one.
+struct ClampedLineFit {
+  std::uint64_t u_q32 = 0;  // U · 2^32
+  std::uint64_t sse = 0;
+};
+
+inline ClampedLineFit fit_clamped_line(std::int64_t cdd, std::int64_t cde, std::int64_t cee,
+                                       int u_shift) {
+  const std::int64_t u_max = std::int64_t{1} << u_shift;
+  ClampedLineFit r;
+  if (cdd <= 0 || cde <= 0) {  // U = 0
+    r.sse = cee > 0 ? static_cast<std::uint64_t>(cee) : 0;
+    return r;
+  }
+  if (cde >= u_max * cdd) {  // U at its top: cee − U·(2·cde − U·cdd), >= 0
+    r.u_q32 = static_cast<std::uint64_t>(u_max) << 32;
+    const std::int64_t v = cee - u_max * (2 * cde - u_max * cdd);
+    r.sse = v > 0 ? static_cast<std::uint64_t>(v) : 0;
+    return r;
+  }
+  auto den = static_cast<std::uint64_t>(cdd);
+  auto num = static_cast<std::uint64_t>(cde);
+  const int bits = 64 - leading_zeros(den);
+  const int shift = bits > 32 ? bits - 32 : 0;
+  den >>= shift;
+  num >>= shift;
+  const auto d32 = static_cast<std::uint32_t>(den);
+  const std::uint32_t whole = divide_u64_by_u32(num, d32);                   // < 2^u_shift
+  const std::uint64_t rest = num - static_cast<std::uint64_t>(whole) * d32;  // < d32
+  const std::uint32_t part = divide_u64_by_u32(rest << 32, d32);
+  r.u_q32 = (static_cast<std::uint64_t>(whole) << 32) | part;
+  // cde · U / 2^32 (<= cee) from 32-bit halves.
+  const auto c = static_cast<std::uint64_t>(cde);
+  const std::uint64_t c1 = c >> 32, c0 = c & 0xFFFFFFFFu;
+  const std::uint64_t p = ((c1 * whole) << 32) + c1 * part + c0 * whole + ((c0 * part) >> 32);
+  const auto e = static_cast<std::uint64_t>(cee);
+  r.sse = e > p ? e - p : 0;
+  return r;
 }
 
 // floor(√n) (Newton's iteration on the hardware's 32-bit divide, then one
