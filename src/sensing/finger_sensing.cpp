@@ -1736,6 +1736,8 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
   // (docs/sensing.md §3): a node's mismatch is at most 3 · node_count − 1
   // updates old.
   paper_turn_ = static_cast<std::uint8_t>(paper_turn_ + 1 < kFingerCount ? paper_turn_ + 1 : 0);
+  readout_turn_ =
+      static_cast<std::uint8_t>(readout_turn_ + 1 < kFingerCount ? readout_turn_ + 1 : 0);
   bool contact = false;
   for (int i = 0; i < kFingerCount; ++i) {
     FingerSensing& f = fingers_[i];
@@ -1797,15 +1799,15 @@ void GripperSensing::ask_for_work(const SensingTables& tables) {
           f.interval_from(tables, derived_, f.readout_.below < 0 ? 0 : f.readout_.below));
       break;
     }
-    // The read-outs in turn: one finger's signal chattering across a level
-    // would otherwise keep another's waiting.
+    // The read-outs from a finger that turns every update: one finger's
+    // signal chattering across a level would otherwise keep another's
+    // waiting, and three asking at once would be served in one order.
     for (int n = 0, i = readout_turn_; n < kFingerCount && job.work == FitWork::kNone;
          ++n, i = i + 1 < kFingerCount ? i + 1 : 0) {
       FingerSensing& f = fingers_[i];
       if (!f.out_.contact || !f.fitted_ || f.readout_wanted_ < 0) continue;
       job.work = FitWork::kReadout;
       job.finger = static_cast<std::uint8_t>(i);
-      readout_turn_ = static_cast<std::uint8_t>(i + 1 < kFingerCount ? i + 1 : 0);
       job.below = f.readout_wanted_;
       job.fit.hypotheses = f.hypotheses_;  // the read-out's, in the fit's place
     }

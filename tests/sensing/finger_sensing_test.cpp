@@ -1100,7 +1100,9 @@ TEST(GripperSensing, AResetForgetsTheJobsOnTheirWay) {
 // Past the levels the fitted pair of columns reaches the fit stops (§4),
 // and the read-out's quadratics for each new interval come alone, a job
 // of their own; until one is in, the force is held at the last interval's
-// end (the quadratic is not read past the interval it was built for).
+// end (the quadratic is not read past the interval it was built for). The
+// three fingers on one signal ask for theirs in the same updates, and are
+// served in turn: none waits behind the others every time.
 TEST(GripperSensing, PastTheFittedLevelsTheReadOutsComeAlone) {
   Scheduled r;
   for (int j = 0; j < r.t.column_count; ++j) r.t.column_levels[j] = 4;
@@ -1108,6 +1110,7 @@ TEST(GripperSensing, PastTheFittedLevelsTheReadOutsComeAlone) {
   FingerSensing lone;
   DriveTracker lone_drive;
   int readouts = 0, held = 0;
+  int finger_held[kFingerCount] = {};
   for (int n = 0; n < 2000; ++n) {
     const int step = n < 300 ? 0 : 4;
     const FingerReadout& o = r.tick(step);
@@ -1121,6 +1124,11 @@ TEST(GripperSensing, PastTheFittedLevelsTheReadOutsComeAlone) {
     // same straight line: only the hold while one is on its way differs.
     if (o.rope_counts > r.t.level_counts[5] && o.model.force_n < l.model.force_n * (1.0f - 1e-4f))
       ++held;
+    for (int i = 0; i < kFingerCount; ++i) {
+      const FingerReadout& f = r.g.finger(i);
+      if (f.rope_counts > r.t.level_counts[5] && f.model.force_n < l.model.force_n * (1.0f - 1e-4f))
+        ++finger_held[i];
+    }
     for (;;) {
       const BackgroundStep b = r.g.background_step(r.t);
       if (b.work == FitWork::kNone) break;
@@ -1133,6 +1141,13 @@ TEST(GripperSensing, PastTheFittedLevelsTheReadOutsComeAlone) {
   EXPECT_LE(held, static_cast<int>(kFitLatencyUpdates) * readouts);
   EXPECT_NEAR(r.g.finger(0).model.force_n, lone.readout().model.force_n,
               1e-5f * lone.readout().model.force_n);
+  // In finger order the third would wait three times as long as the first
+  // at every level (8, 16, 24 ticks here); in turn, within 2.5 times.
+  const int most = *std::max_element(finger_held, finger_held + kFingerCount);
+  const int least = *std::min_element(finger_held, finger_held + kFingerCount);
+  EXPECT_GT(least, 0);
+  EXPECT_LT(2 * most, 5 * least) << finger_held[0] << " " << finger_held[1] << " "
+                                 << finger_held[2];
 }
 
 // A per-finger calibration's scales (1 + tables.finger_force_correction)

@@ -444,7 +444,7 @@ class GripperSensing {
   FingerSensing::Derived derived_;
   std::uint8_t object_turn_ = 0;   // the finger whose turn it is at the object fit
   std::uint8_t paper_turn_ = 0;    // the finger whose turn it is at the paper refresh
-  std::uint8_t readout_turn_ = 0;  // the finger whose read-out request is looked at first
+  std::uint8_t readout_turn_ = 0;  // the finger whose read-out request is looked at first (turns)
   std::uint32_t updates_ = 0;      // wraps (49.7 days at 1 kHz): compared by difference
   std::uint32_t late_results_ = 0;
   bool reached(std::uint32_t due) const { return static_cast<std::int32_t>(updates_ - due) >= 0; }
