@@ -5,6 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
+#include "ropegrip/model/gripper_config.hpp"
 #include "ropegrip/sensing/offline/table_generator.hpp"
 
 namespace ropegrip::experiment {
@@ -112,6 +115,28 @@ TEST(Experiment, ModelMethodTracksTheTrueForceAndPositionAndBeatsThePaper) {
     const double truth = grasp_run().samples.back().fingers[i].true_force_n;
     EXPECT_NEAR(e.back()[i].model.force_n, truth, 0.04 * truth) << "finger " << i;
   }
+}
+
+// The paper's nine cases on the default gripper (the README's main job):
+// the model method's figures stay near what docs/sensing.md §6 reports
+// (2.26 % per finger, 1.29 % by the paper's measure, location 1.40 mm on
+// 2026-12-22), within a tenth of them, and the location within its 2 mm
+// target. A fit fed level turns from the wrong origin read 3.09 % and
+// 2.04 mm (a review's mutation), which no other test saw.
+TEST(Experiment, ThePapersNineCasesKeepTheirFigures) {
+  const model::GripperConfig config = model::load_preset("paper");
+  const ExperimentResult r = run_experiment(config, ExperimentOptions{});
+  ASSERT_EQ(r.cases.size(), 9u);
+  const MethodScore m = r.model.score();
+  const MethodScore p = r.paper.score();
+  const MethodScore average = r.model_average.score();
+  std::printf("model %.2f %% (paper's measure %.2f %%), location %.2f mm; paper %.2f %%\n",
+              100.0 * m.mean_rel_error, 100.0 * average.mean_rel_error, m.location_rms_mm,
+              100.0 * p.mean_rel_error);
+  EXPECT_LT(m.mean_rel_error, 0.025);
+  EXPECT_LT(average.mean_rel_error, 0.0142);
+  EXPECT_LT(m.location_rms_mm, 1.54);
+  EXPECT_GT(p.mean_rel_error, 10.0 * m.mean_rel_error);
 }
 
 TEST(Experiment, ScoresPoolCasesByTheirSamples) {
