@@ -621,6 +621,22 @@ TEST(FingerSensing, ThePaperConfidenceStaysWithinZeroAndOne) {
   ASSERT_GT(r.readouts.back().rope_counts / kCountsPerN[0] * 3.0f, 1.6f);
 }
 
+// How far a read-out's force is from the mean force at its signal of the
+// nearest run of neighbouring synthetic columns (their forces are linear in
+// the signal), relative.
+float window_mean_error(const FingerReadout& o) {
+  float best = 1e9f;
+  for (int first = 0; first < 3; ++first) {
+    for (int end = first + 1; end <= 3; ++end) {
+      float per_count = 0.0f;
+      for (int j = first; j < end; ++j) per_count += 1.0f / kCountsPerN[j];
+      const float want = o.rope_counts * per_count / static_cast<float>(end - first);
+      best = std::min(best, std::fabs(o.model.force_n - want) / want);
+    }
+  }
+  return best;
+}
+
 // Before the fit the force is the mean of the columns in the onset window
 // at the signal (in integers: the interval's weights, docs/sensing.md §4
 // item 4). The synthetic columns' forces are linear in the signal, so the
@@ -647,16 +663,8 @@ TEST(FingerSensing, BeforeTheFitTheForceIsTheWindowsMeanAtTheSignal) {
   int checked = 0, past_first_level = 0, past_derived = 0;
   for (const FingerReadout& o : r.readouts) {
     if (!o.contact || (o.model.flags & kFlagLocationPending) == 0) continue;
-    float best = 1e9f;
-    for (int first = 0; first < 3; ++first) {
-      for (int end = first + 1; end <= 3; ++end) {
-        float per_count = 0.0f;
-        for (int j = first; j < end; ++j) per_count += 1.0f / kCountsPerN[j];
-        const float want = o.rope_counts * per_count / static_cast<float>(end - first);
-        best = std::min(best, std::fabs(o.model.force_n - want) / want);
-      }
-    }
-    ASSERT_LT(best, 0.01f) << "signal " << o.rope_counts << " force " << o.model.force_n;
+    ASSERT_LT(window_mean_error(o), 0.01f)
+        << "signal " << o.rope_counts << " force " << o.model.force_n;
     ++checked;
     past_first_level += o.rope_counts > t.level_counts[0] ? 1 : 0;
     past_derived += o.rope_counts > t.level_counts[kPendingIntervals] ? 1 : 0;
@@ -671,16 +679,7 @@ SensingTables synthetic_tables_on_levels(const std::vector<float>& levels) {
   SensingTables t = synthetic_tables();
   t.level_count = static_cast<int>(levels.size());
   for (int k = 0; k < t.level_count; ++k) t.level_counts[k] = levels[static_cast<size_t>(k)];
-  for (int j = 0; j < t.column_count; ++j) {
-    t.column_levels[j] = static_cast<std::uint8_t>(t.level_count);
-    for (int k = 0; k < t.level_count; ++k) {
-      const float m = t.level_counts[k];
-      t.rotation[j][k] = static_cast<std::int16_t>(std::lround(m / kSlope[j] / kRotationScale));
-      t.force[j][k] = static_cast<std::int16_t>(std::lround(m / kCountsPerN[j] / kForceScale));
-      t.position[j][k] =
-          static_cast<std::int16_t>(std::lround((t.column_s_mm[j] - 0.05f * m) / kPositionScale));
-    }
-  }
+  testing::fill_synthetic_columns(t);
   return t;
 }
 
@@ -703,16 +702,8 @@ TEST(FingerSensing, BeforeTheFitUnevenLevelsReadTheWindowsMean) {
     g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
     const FingerReadout& o = g.finger(0);
     if (!o.contact || o.rope_counts < t.level_counts[0]) continue;
-    float best = 1e9f;
-    for (int first = 0; first < 3; ++first) {
-      for (int end = first + 1; end <= 3; ++end) {
-        float per_count = 0.0f;
-        for (int j = first; j < end; ++j) per_count += 1.0f / kCountsPerN[j];
-        const float want = o.rope_counts * per_count / static_cast<float>(end - first);
-        best = std::min(best, std::fabs(o.model.force_n - want) / want);
-      }
-    }
-    ASSERT_LT(best, 0.01f) << "signal " << o.rope_counts << " force " << o.model.force_n;
+    ASSERT_LT(window_mean_error(o), 0.01f)
+        << "signal " << o.rope_counts << " force " << o.model.force_n;
     ++checked;
   }
   EXPECT_GT(checked, 500);

@@ -14,6 +14,22 @@ inline constexpr float kSlope[3] = {400.0f, 800.0f, 1600.0f};
 inline constexpr float kCountsPerN[3] = {10.0f, 15.0f, 20.0f};
 inline constexpr float kAnglePerMm = 0.01f;  // linkage: rad of finger turn per mm of sleeve
 
+// Column j's rotation, force and position at every level of t: signal
+// linear in the turn (kSlope[j]), force signal / kCountsPerN[j], the
+// contact rolling 0.05 mm per count from column_s_mm[j].
+inline void fill_synthetic_columns(SensingTables& t) {
+  for (int j = 0; j < t.column_count; ++j) {
+    t.column_levels[j] = static_cast<std::uint8_t>(t.level_count);
+    for (int k = 0; k < t.level_count; ++k) {
+      const float m = t.level_counts[k];
+      t.rotation[j][k] = static_cast<std::int16_t>(std::lround(m / kSlope[j] / kRotationScale));
+      t.force[j][k] = static_cast<std::int16_t>(std::lround(m / kCountsPerN[j] / kForceScale));
+      t.position[j][k] =
+          static_cast<std::int16_t>(std::lround((t.column_s_mm[j] - 0.05f * m) / kPositionScale));
+    }
+  }
+}
+
 inline SensingTables synthetic_tables() {
   SensingTables t;
   t.microsteps_per_mm = 400.0f;
@@ -51,17 +67,8 @@ inline SensingTables synthetic_tables() {
   t.level_count = 10;
   t.rope_sign = 1;
   for (int k = 0; k < 10; ++k) t.level_counts[k] = 4.5f * std::pow(1.45f, static_cast<float>(k));
-  for (int j = 0; j < 3; ++j) {
-    t.column_s_mm[j] = 20.0f + 20.0f * static_cast<float>(j);
-    t.column_levels[j] = 10;
-    for (int k = 0; k < 10; ++k) {
-      const float m = t.level_counts[k];
-      t.rotation[j][k] = static_cast<std::int16_t>(std::lround(m / kSlope[j] / kRotationScale));
-      t.force[j][k] = static_cast<std::int16_t>(std::lround(m / kCountsPerN[j] / kForceScale));
-      t.position[j][k] =
-          static_cast<std::int16_t>(std::lround((t.column_s_mm[j] - 0.05f * m) / kPositionScale));
-    }
-  }
+  for (int j = 0; j < 3; ++j) t.column_s_mm[j] = 20.0f + 20.0f * static_cast<float>(j);
+  fill_synthetic_columns(t);
   return t;
 }
 
