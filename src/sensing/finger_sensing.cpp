@@ -18,7 +18,6 @@ constexpr float kUnobservableSigmaMm = 3.0f;
 // a bad reference (FingerSensing::update).
 constexpr std::uint32_t kBaselineSettleReadings = 3;
 // The paper method refreshes this many nodes' mismatches an update, in turn.
-constexpr int kPaperNodesPerUpdate = 1;
 
 // The fits' angle unit: kRotationScale / 2^kFitShift rad (2·10⁻⁸ rad), the
 // tables' rotation unit 2^kFitShift finer, so that a level's turn less a
@@ -80,25 +79,14 @@ int quadratic_first(int k, int levels) {
 // rise.
 int FingerSensing::nearest_node_units(const SensingTables& t, const Derived& d, std::int32_t s,
                                       int from) {
-  if (t.node_count <= 1) return 0;
-  int i = from < t.node_count ? (from > 0 ? from : 0) : t.node_count - 1;
-  const auto distance = [&](int n) {
-    const std::int64_t v = static_cast<std::int64_t>(d.node_s[n]) - s;
-    return v < 0 ? -v : v;
-  };
-  std::int64_t best = distance(i);
-  while (i > 0) {
-    const std::int64_t lower = distance(i - 1);
-    if (lower > best) break;
-    best = lower;
-    --i;
-  }
-  while (i + 1 < t.node_count) {
-    const std::int64_t upper = distance(i + 1);
-    if (!(upper < best)) break;
-    best = upper;
-    ++i;
-  }
+  // The nodes' s increase (check_tables): the nearest is found against the
+  // midpoints from the last one, a compare or two a tick. Ties go to the
+  // lower node (s <= floor((a + b) / 2) ⇔ 2s <= a + b for integers).
+  const int count = t.node_count;
+  if (count <= 1) return 0;
+  int i = from < count ? (from > 0 ? from : 0) : count - 1;
+  while (i > 0 && s <= d.node_mid[i - 1]) --i;
+  while (i + 1 < count && s > d.node_mid[i]) ++i;
   return i;
 }
 
@@ -191,8 +179,13 @@ void DriveTracker::prepare(const SensingTables& t) {
                           : 0;
 }
 
-float DriveTracker::update(const SensingTables& t, std::int32_t microsteps) {
-  if (scale_for_ != &t) prepare(t);
+void DriveTracker::update(const SensingTables& t, std::int32_t microsteps) {
+  if (scale_for_ != &t) {
+    prepare(t);
+  } else if (started_ && microsteps == last_microsteps_) {
+    moving_ = false;  // the links and the angle are where the last update left them
+    return;
+  }
   const std::int64_t travel = static_cast<std::int64_t>(microsteps) * 256;
   if (!started_) {
     // As after an opening move: the links sit where the sleeve is, with the
@@ -212,8 +205,7 @@ float DriveTracker::update(const SensingTables& t, std::int32_t microsteps) {
   if (t.linkage_points < 3 ||
       t.linkage_points > kMaxLinkagePoints) {  // tables check_tables refuses
     angle_units_ = 0;
-    angle_rad_ = 0.0f;
-    return angle_rad_;
+    return;
   }
   const std::int32_t last = t.linkage_points - 1;
   const std::int64_t travel_clamped = link_travel_ > 0 ? link_travel_ : 0;
@@ -226,8 +218,6 @@ float DriveTracker::update(const SensingTables& t, std::int32_t microsteps) {
   const std::int64_t a = angle_table_[i - 1], b = angle_table_[i], c = angle_table_[i + 1];
   angle_units_ =
       clamp_angle_units(b + ((u * (c - a)) >> 17) + ((((u * u) >> 16) * (c - 2 * b + a)) >> 17));
-  angle_rad_ = fixed::scaled_to_float<kAngleShift>(angle_units_);
-  return angle_rad_;
 }
 
 void FingerSensing::reset() {
@@ -246,7 +236,6 @@ void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_uni
   smoothed_line_ = 0;
   smoothed_slope_q24_ = 0;
   last_x_ = 0;
-  smoothed_ = 0.0f;
   last_level_x_ = 0;
   last_smoothed_line_ = 0;
   levels_seen_ = 0;
@@ -1373,8 +1362,12 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
   inv_spacing_mm = 1.0f / spacing;
   for (int k = 0; k < kMaxLevels; ++k)
     level_line[k] = k < t.level_count ? fixed::to_fixed(t.level_counts[k], 14) : INT32_MAX;
-  for (int i = 0; i < kMaxContactNodes; ++i)
-    node_s[i] = i < t.node_count ? fixed::to_fixed(t.nodes[i].s_mm, 16) : 0;
+  for (int i = 0; i + 1 < kMaxContactNodes; ++i) {
+    // Within ±2^30 each (check_tables: s below 10⁴ mm), so the sum fits.
+    const std::int32_t a = i < t.node_count ? fixed::to_fixed(t.nodes[i].s_mm, 16) : 0;
+    const std::int32_t b = i + 1 < t.node_count ? fixed::to_fixed(t.nodes[i + 1].s_mm, 16) : 0;
+    node_mid[i] = (a + b) >> 1;  // floor
+  }
   for (int below = 1; below <= kPendingIntervals; ++below)  // after level_line
     build_pending_basis(t, *this, below, &pending[below - 1]);
   force_corrected = false;
@@ -1453,6 +1446,44 @@ constexpr std::int64_t kPaperMaxTurnUnits = 1686629713;  // π/2 · 2^30
 
 }  // namespace
 
+// Node i's mismatch |chord / den − its distance to the tip| (2^-20 mm) for
+// the signal m (line units) and the finger's turn since contact (2^-30 rad);
+// kNoCandidate: no press, or the top has not turned (docs/sensing.md §3).
+std::uint32_t FingerSensing::paper_node_mismatch(const Derived& d, int i, std::int32_t m,
+                                                 std::int32_t turn) {
+  if (!(map_signal(d.paper_force[i], m, d.paper_force_shift[i]) > 0)) return kNoCandidate;
+  std::int64_t top = map_signal(d.paper_turn[i], m, d.paper_turn_shift[i]) - turn;
+  top = top < 0 ? -top : top;
+  if (top < kPaperMinTurnUnits || top >= kPaperMaxTurnUnits) return kNoCandidate;
+  // The base turns by −turn in the finger frame at moment b: the tip's
+  // chord is |u + T₀ − R(turn)·T₀| = |u + W|, with W = ((1 − cos)·x₀ +
+  // sin·y₀, (1 − cos)·y₀ − sin·x₀) (1 − cos by its own series).
+  std::int32_t sine = 0, versine = 0;
+  fixed::sine_and_versine_q30(turn, &sine, &versine);
+  const std::int64_t wx =
+      (static_cast<std::int64_t>(versine) * d.tip_x + static_cast<std::int64_t>(sine) * d.tip_y) >>
+      30;
+  const std::int64_t wy =
+      (static_cast<std::int64_t>(versine) * d.tip_y - static_cast<std::int64_t>(sine) * d.tip_x) >>
+      30;
+  constexpr std::int64_t kLengthLimit = INT32_MAX;  // 2048 mm
+  const std::int64_t dx =
+      clamp_magnitude(wx + map_signal(d.paper_dx[i], m, d.paper_tip_shift[i]), kLengthLimit);
+  const std::int64_t dy =
+      clamp_magnitude(wy + map_signal(d.paper_dy[i], m, d.paper_tip_shift[i]), kLengthLimit);
+  const std::uint32_t chord = fixed::square_root_u64(static_cast<std::uint64_t>(dx * dx) +
+                                                     static_cast<std::uint64_t>(dy * dy));
+  const std::int32_t den = fixed::two_sin_half_q30(static_cast<std::int32_t>(top));
+  if (den <= 0) return kNoCandidate;
+  std::int64_t off = static_cast<std::int64_t>(chord) -
+                     ((static_cast<std::int64_t>(den) * d.paper_distance[i]) >> 30);
+  off = off < 0 ? -off : off;
+  const auto den_u = static_cast<std::uint32_t>(den);
+  return static_cast<std::uint64_t>(off) < 4u * static_cast<std::uint64_t>(den_u)
+             ? fixed::divide_u64_by_u32(static_cast<std::uint64_t>(off) << 30, den_u)
+             : kNoCandidate - 1;  // a candidate, but far off (over 4096 mm)
+}
+
 void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, std::int32_t turn) {
   // Eq. 7 with the rigid-top reading of Fig. 4: between moments b and c the
   // part of the finger beyond the contact turns about the (held) contact
@@ -1470,53 +1501,28 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, std
   // one finger an update, so each node's mismatch |chord / den − FD| is at
   // most 3 · node_count − 1 updates old (node_count − 1 on its own).
   const int count = t.node_count;
-  const bool refresh = paper_turn_;
-  for (int c = 0; refresh && c < kPaperNodesPerUpdate && c < count; ++c) {
+  const bool refresh = paper_turn_ && count > 0;
+  if (refresh) {
     const int i = paper_cursor_ < count ? paper_cursor_ : 0;
     paper_cursor_ = static_cast<std::uint8_t>(i + 1 < count ? i + 1 : 0);
-    paper_mismatch_[i] = kNoCandidate;  // no press, or the top has not turned
-    if (!(map_signal(d.paper_force[i], m, d.paper_force_shift[i]) > 0)) continue;
-    std::int64_t top = map_signal(d.paper_turn[i], m, d.paper_turn_shift[i]) - turn;
-    top = top < 0 ? -top : top;
-    if (top < kPaperMinTurnUnits || top >= kPaperMaxTurnUnits) continue;
-    // The base turns by −turn in the finger frame at moment b: the tip's
-    // chord is |u + T₀ − R(turn)·T₀| = |u + W|, with W = ((1 − cos)·x₀ +
-    // sin·y₀, (1 − cos)·y₀ − sin·x₀) (1 − cos by its own series).
-    std::int32_t sine = 0, versine = 0;
-    fixed::sine_and_versine_q30(turn, &sine, &versine);
-    const std::int64_t wx = (static_cast<std::int64_t>(versine) * d.tip_x +
-                             static_cast<std::int64_t>(sine) * d.tip_y) >>
-                            30;
-    const std::int64_t wy = (static_cast<std::int64_t>(versine) * d.tip_y -
-                             static_cast<std::int64_t>(sine) * d.tip_x) >>
-                            30;
-    constexpr std::int64_t kLengthLimit = INT32_MAX;  // 2048 mm
-    const std::int64_t dx =
-        clamp_magnitude(wx + map_signal(d.paper_dx[i], m, d.paper_tip_shift[i]), kLengthLimit);
-    const std::int64_t dy =
-        clamp_magnitude(wy + map_signal(d.paper_dy[i], m, d.paper_tip_shift[i]), kLengthLimit);
-    const std::uint32_t chord = fixed::square_root_u64(static_cast<std::uint64_t>(dx * dx) +
-                                                       static_cast<std::uint64_t>(dy * dy));
-    const std::int32_t den = fixed::two_sin_half_q30(static_cast<std::int32_t>(top));
-    if (den <= 0) continue;
-    std::int64_t off = static_cast<std::int64_t>(chord) -
-                       ((static_cast<std::int64_t>(den) * d.paper_distance[i]) >> 30);
-    off = off < 0 ? -off : off;
-    const auto den_u = static_cast<std::uint32_t>(den);
-    paper_mismatch_[i] =
-        static_cast<std::uint64_t>(off) < 4u * static_cast<std::uint64_t>(den_u)
-            ? fixed::divide_u64_by_u32(static_cast<std::uint64_t>(off) << 30, den_u)
-            : kNoCandidate - 1;  // a candidate, but far off (over 4096 mm)
-  }
-  // The best node changes only with a refresh.
-  if (refresh) {
-    paper_best_ = -1;
-    paper_best_mismatch_ = kNoCandidate;
-    for (int i = 0; i < count; ++i) {
-      if (paper_mismatch_[i] < paper_best_mismatch_) {
-        paper_best_mismatch_ = paper_mismatch_[i];
-        paper_best_ = static_cast<std::int8_t>(i);
+    const std::uint32_t mi = paper_node_mismatch(d, i, m, turn);
+    paper_mismatch_[i] = mi;
+    // The best node (the least mismatch, the lowest index of equals)
+    // changes only through the refreshed node: all of them are looked at
+    // again only when the best one got worse.
+    if (i == paper_best_ && mi > paper_best_mismatch_) {
+      paper_best_ = -1;
+      paper_best_mismatch_ = kNoCandidate;
+      for (int n = 0; n < count; ++n) {
+        if (paper_mismatch_[n] < paper_best_mismatch_) {
+          paper_best_mismatch_ = paper_mismatch_[n];
+          paper_best_ = static_cast<std::int8_t>(n);
+        }
       }
+    } else if (i == paper_best_ || mi < paper_best_mismatch_ ||
+               (mi == paper_best_mismatch_ && mi != kNoCandidate && i < paper_best_)) {
+      paper_best_mismatch_ = mi;
+      paper_best_ = static_cast<std::int8_t>(i);
     }
   }
   const int best = paper_best_;
@@ -1525,7 +1531,7 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, std
   // candidate appeared: before that the first one the cursor reaches would
   // win alone.
   if (refresh && best >= 0 && paper_fresh_ < count) {
-    const int fresh = paper_fresh_ + kPaperNodesPerUpdate;
+    const int fresh = paper_fresh_ + 1;
     paper_fresh_ = static_cast<std::uint8_t>(fresh < count ? fresh : count);
   }
   e.flags = kFlagNone;
@@ -1645,8 +1651,7 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
                                         : (turn_units < -kLineXLimit ? -kLineXLimit : turn_units);
   const std::int32_t x = turn_units * (1 << kLineXShift);
   smooth(derived, x, pressed_q8 * (1 << kLineYShift));
-  smoothed_ = fixed::scaled_to_float<14>(smoothed_line_);
-  const float turn = fixed::scaled_to_float<30>(x);
+
   record_levels(t, derived, x);
   // A lone finger fits here: the location fit a new level asks for, or
   // else one pair of the object fit's sweep (docs/sensing.md §4, §7).
@@ -1658,8 +1663,8 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
       step_object_fit_now(t, drive.moving());
     }
   }
-  out_.rope_counts = t.rope_sign < 0 ? -smoothed_ : smoothed_;
-  out_.turn_since_contact_rad = turn;
+  out_.rope_counts = fixed::scaled_to_float<14>(t.rope_sign < 0 ? -smoothed_line_ : smoothed_line_);
+  out_.turn_since_contact_rad = fixed::scaled_to_float<30>(x);
   // Moment c: the drive has held still long enough for the signal to settle.
   still_ = drive.moving() ? 0 : static_cast<std::uint16_t>(still_ < 65535 ? still_ + 1 : still_);
   if (still_ >= t.completion_readings && out_.moment == GraspMoment::kContact) {
@@ -1738,7 +1743,7 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
   paper_turn_ = static_cast<std::uint8_t>(paper_turn_ + 1 < kFingerCount ? paper_turn_ + 1 : 0);
   readout_turn_ =
       static_cast<std::uint8_t>(readout_turn_ + 1 < kFingerCount ? readout_turn_ + 1 : 0);
-  bool contact = false;
+  bool contact = false, fit_asked = false;
   for (int i = 0; i < kFingerCount; ++i) {
     FingerSensing& f = fingers_[i];
     f.background_ = true;
@@ -1746,8 +1751,10 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
     f.finger_index_ = static_cast<std::uint8_t>(i);
     f.update(tables, derived_, drive_, adc_codes[i], time_us);
     contact = contact || f.out_.contact;
+    fit_asked = fit_asked || f.fit_pending_ || f.readout_wanted_ >= 0;
   }
-  if (contact) ask_for_work(tables);  // every job is for a finger in contact
+  // Every job is for a finger in contact; most updates ask for none.
+  if (contact && (fit_asked || (!sweep_job_.busy && !drive_.moving()))) ask_for_work(tables);
 }
 
 void GripperSensing::take_results(const SensingTables& tables) {
@@ -1819,9 +1826,10 @@ void GripperSensing::ask_for_work(const SensingTables& tables) {
       job.fitted = false;
     }
   }
-  // The object sweeps, one finger at a time in turn.
+  // The object sweeps, one finger at a time in turn (only while the drive
+  // is still: wants_object_sweep).
   SweepJob& sweep = sweep_job_;
-  for (int n = 0, i = object_turn_; n < kFingerCount && !sweep.busy;
+  for (int n = 0, i = object_turn_; n < kFingerCount && !sweep.busy && !drive_.moving();
        ++n, i = i + 1 < kFingerCount ? i + 1 : 0) {
     FingerSensing& f = fingers_[i];
     if (!f.wants_object_sweep(tables, drive_.moving())) continue;

@@ -253,6 +253,96 @@ TEST(FingerSensing, PaperMethodsNodeIsTheExhaustiveChoiceOnceTheSignalHolds) {
   }
 }
 
+}  // namespace
+
+struct FingerSensingTestAccess {
+  static int paper_best(const FingerSensing& f) { return f.paper_best_; }
+  static std::uint32_t paper_mismatch(const FingerSensing& f, int i) {
+    return f.paper_mismatch_[i];
+  }
+  // The model method's nearest node to s (2^-16 mm), walked from node `from`.
+  static int nearest_node(const SensingTables& t, std::int32_t s, int from) {
+    FingerSensing::Derived d;
+    d.prepare(t);
+    return FingerSensing::nearest_node_units(t, d, s, from);
+  }
+};
+
+namespace {
+
+// The node with the least stored mismatch, the lowest index of equals (−1: none).
+int scanned_paper_best(const FingerSensing& f, int count) {
+  int best = -1;
+  std::uint32_t least = 0xFFFFFFFFu;
+  for (int i = 0; i < count; ++i) {
+    if (FingerSensingTestAccess::paper_mismatch(f, i) < least) {
+      least = FingerSensingTestAccess::paper_mismatch(f, i);
+      best = i;
+    }
+  }
+  return best;
+}
+
+// The nearest node by the midpoints, from any node the last tick had: the
+// least |s − s_i| over all nodes, the lower node of two as near.
+TEST(FingerSensing, ModelNodeIsTheNearestFromAnyStart) {
+  const SensingTables t = twelve_node_tables();
+  std::int32_t node_s[kMaxContactNodes] = {};
+  for (int i = 0; i < t.node_count; ++i) node_s[i] = fixed::to_fixed(t.nodes[i].s_mm, 16);
+  int ties = 0;
+  for (std::int32_t s = node_s[0] - (1 << 20); s < node_s[t.node_count - 1] + (1 << 20);
+       s += 4099) {
+    for (const std::int32_t probe : {s, (node_s[3] + node_s[4]) / 2 + (s & 1)}) {
+      int best = 0;
+      for (int i = 1; i < t.node_count; ++i)
+        if (std::abs(static_cast<std::int64_t>(node_s[i]) - probe) <
+            std::abs(static_cast<std::int64_t>(node_s[best]) - probe))
+          best = i;
+      if (probe == (node_s[3] + node_s[4]) / 2 && (node_s[3] + node_s[4]) % 2 == 0) ++ties;
+      for (int from = -1; from <= t.node_count; ++from)
+        ASSERT_EQ(FingerSensingTestAccess::nearest_node(t, probe, from), best)
+            << "s " << probe << " from " << from;
+    }
+  }
+  EXPECT_GT(ties, 0);
+}
+
+// The best node is kept up through the refreshed node alone (a scan only
+// when the best one got worse): on every tick it is the scan's, also while
+// noise moves the mismatches and the best node changes.
+TEST(FingerSensing, PaperMethodsBestNodeIsTheScansOnEveryTick) {
+  const SensingTables t = twelve_node_tables();
+  for (float noise : {0.5f, 3.0f}) {
+    std::mt19937 rng(11);
+    std::normal_distribution<float> gauss(0.0f, 1.0f);
+    DriveTracker drive;
+    FingerSensing finger;
+    std::int32_t microsteps = 0;
+    int changes = 0, worsened = 0;
+    int last_best = -1;
+    for (int k = 0; k < 1600; ++k) {
+      if (k >= 300 && k < 1300) microsteps += 4;
+      drive.update(t, microsteps);
+      const float turn = drive.finger_angle_rad() - 0.05f;
+      const float counts = turn > 0.0f ? 1500.0f * turn : 0.0f;
+      const auto code =
+          static_cast<std::uint16_t>(std::lround(2048.3f + counts + noise * gauss(rng)));
+      const std::uint32_t before =
+          last_best >= 0 ? FingerSensingTestAccess::paper_mismatch(finger, last_best) : 0u;
+      if (!finger.update(t, drive, code, static_cast<std::uint32_t>(k) * 1000u).contact) continue;
+      const int best = FingerSensingTestAccess::paper_best(finger);
+      ASSERT_EQ(best, scanned_paper_best(finger, t.node_count))
+          << "noise " << noise << " tick " << k;
+      if (last_best >= 0 && FingerSensingTestAccess::paper_mismatch(finger, last_best) > before)
+        ++worsened;
+      if (best != last_best) ++changes;
+      last_best = best;
+    }
+    EXPECT_GT(changes, 3) << noise;
+    EXPECT_GT(worsened, 10) << noise;
+  }
+}
+
 // While the drive closes, the first node the refresh reaches with a turned
 // top is no decision on its own: the node stays pending until every node
 // has been looked at since (docs/sensing.md §3), then follows the search.

@@ -68,8 +68,38 @@ TEST(FixedPoint, ScaledToFloatIsTheExactPowerOfTwoProduct) {
     ASSERT_EQ(fixed::scaled_to_float<30>(v), std::ldexp(static_cast<float>(v), -30)) << v;
   }
   EXPECT_EQ(fixed::scaled_to_float<8>(0), 0.0f);
-  // Below the normal range the plain product (a subnormal) is returned.
+  EXPECT_FALSE(std::signbit(fixed::scaled_to_float<8>(0)));
   EXPECT_EQ(fixed::scaled_to_float<63>(1), std::ldexp(1.0f, -63));
+  // Rounded as the conversion is: ties to even, a carry into the exponent,
+  // the extremes.
+  const std::int32_t edges[] = {INT32_MIN,
+                                INT32_MIN + 1,
+                                INT32_MAX,
+                                INT32_MAX - 64,
+                                INT32_MAX - 128,
+                                (1 << 24) + 1,
+                                (1 << 24) + 3,
+                                (1 << 25) + 2,
+                                (1 << 25) + 6,
+                                (1 << 30) + 64,
+                                (1 << 30) + 192,
+                                (1 << 30) - 32,
+                                0x7FFFFFC0,
+                                -((1 << 24) + 1),
+                                -((1 << 25) + 6),
+                                1,
+                                -1,
+                                (1 << 24) - 1};
+  for (const std::int32_t v : edges) {
+    ASSERT_EQ(fixed::scaled_to_float<0>(v), static_cast<float>(v)) << v;
+    ASSERT_EQ(fixed::scaled_to_float<20>(v), std::ldexp(static_cast<float>(v), -20)) << v;
+    ASSERT_EQ(fixed::scaled_to_float<63>(v), std::ldexp(static_cast<float>(v), -63)) << v;
+  }
+  for (std::int64_t v = (1 << 24) - 4096; v < (1 << 24) + 4096 * 64; v += 7) {
+    const auto x = static_cast<std::int32_t>(v);
+    ASSERT_EQ(fixed::scaled_to_float<8>(x), std::ldexp(static_cast<float>(x), -8)) << x;
+    ASSERT_EQ(fixed::scaled_to_float<8>(-x), std::ldexp(static_cast<float>(-x), -8)) << -x;
+  }
 }
 
 TEST(FixedPoint, ToFixedRoundsAndSaturates) {

@@ -95,12 +95,14 @@ inline constexpr int kAngleShift = 24;
 class DriveTracker {
  public:
   void reset();
-  // Returns the finger angle (rad) for the commanded microstep position.
-  float update(const SensingTables& tables, std::int32_t microsteps);
+  // The finger angle for the commanded microstep position (nothing to do
+  // while the position holds).
+  void update(const SensingTables& tables, std::int32_t microsteps);
   // The constants derived from the tables (done by the first update if not
   // before; reset() forgets them, for tables replaced in place).
   void prepare(const SensingTables& t);
-  float finger_angle_rad() const { return angle_rad_; }
+  // In float where it is read (the tick uses the units).
+  float finger_angle_rad() const { return fixed::scaled_to_float<kAngleShift>(angle_units_); }
   std::int32_t finger_angle_units() const { return angle_units_; }
   bool moving() const { return moving_; }
   bool has_moved() const { return has_moved_; }
@@ -118,7 +120,6 @@ class DriveTracker {
   int index_shift_ = 0;
   std::int32_t angle_table_[kMaxLinkagePoints] = {};  // finger_angle_rad, angle units
   std::int32_t angle_units_ = 0;
-  float angle_rad_ = 0.0f;
 };
 
 // Exponentially weighted least-squares line y(x), read at the newest x: no
@@ -205,6 +206,7 @@ struct ObjectSweep {
 class FingerSensing {
  public:
   void reset();
+  friend struct FingerSensingTestAccess;  // the tests check the paper method's node search
   const FingerReadout& update(const SensingTables& tables, const DriveTracker& drive,
                               std::uint16_t adc_code, std::uint32_t time_us);
   const FingerReadout& readout() const { return out_; }
@@ -262,14 +264,15 @@ class FingerSensing {
     float onset_sigma_scale = 0.0f;      // 2 · noise · 2^42 (onset_window)
     // The read-out before the fit: the weights on intervals 1 … kPendingIntervals.
     PendingBasis pending[kPendingIntervals];
-    std::int32_t gate_q8 = 0;                    // the same, 1/256 count
-    std::int32_t gate_line = 0;                  // the same, line units (2^-14 count)
-    std::int32_t threshold_q8 = 0;               // detect_threshold_counts, 1/256 count
-    std::int32_t release_line = 0;               // half of it, line units
-    std::int32_t level_line[kMaxLevels] = {};    // level_counts, line units
-    std::int32_t node_s[kMaxContactNodes] = {};  // nodes' s, 2^-16 mm
-    float rope_mm_per_count = 0.0f;              // rope_sign / counts_per_rope_mm
-    float inv_spacing_mm = 0.0f;                 // 1 / the paper's node spacing
+    std::int32_t gate_q8 = 0;                  // the same, 1/256 count
+    std::int32_t gate_line = 0;                // the same, line units (2^-14 count)
+    std::int32_t threshold_q8 = 0;             // detect_threshold_counts, 1/256 count
+    std::int32_t release_line = 0;             // half of it, line units
+    std::int32_t level_line[kMaxLevels] = {};  // level_counts, line units
+    // Between neighbouring nodes, floor((s_i + s_i+1) / 2), 2^-16 mm: the nearest node.
+    std::int32_t node_mid[kMaxContactNodes - 1] = {};
+    float rope_mm_per_count = 0.0f;  // rope_sign / counts_per_rope_mm
+    float inv_spacing_mm = 0.0f;     // 1 / the paper's node spacing
     // The paper method in integers (estimate_paper): per node, linear maps
     // of the signal (line units) to its force (2^-20 N), its top's turn
     // (2^-30 rad), the tip's displacement (2^-20 mm) and Eq. 6's force
@@ -330,6 +333,8 @@ class FingerSensing {
   static void build_readout(const SensingTables& t, const Derived& d, const FitHypotheses& h,
                             int below, Readout* readout);
   void estimate_paper(const SensingTables& t, const Derived& d, std::int32_t turn);
+  static std::uint32_t paper_node_mismatch(const Derived& d, int i, std::int32_t m,
+                                           std::int32_t turn);
 
   FingerReadout out_;
   // Baseline of the free finger (counts relative to the first reading, so
@@ -350,7 +355,6 @@ class FingerSensing {
   std::int32_t smoothed_line_ = 0;       // sign-corrected (positive when pressed), line units
   std::int32_t smoothed_slope_q24_ = 0;  // its slope, (4·narrow − wide) / 3, line units
   std::int32_t last_x_ = 0;              // the angle (line units) of the last reading taken
-  float smoothed_ = 0.0f;                // the same in counts
   std::int32_t contact_angle_units_ = 0;
   std::int32_t last_level_x_ = 0;  // the turn and signal of the last reading (line units)
   std::int32_t last_smoothed_line_ = 0;

@@ -82,21 +82,28 @@ inline float power_of_two(int shift) {
   return f;
 }
 
-// v · 2^-shift as a float, for 0 <= shift < 64: the integer's conversion,
-// then the exponent lowered by shift (one soft-float operation instead of
-// two). Exact for |v| < 2^24.
+// v · 2^-shift as a float, for 0 <= shift < 64, rounded to nearest even as
+// the conversion static_cast<float>(v) is: the bits assembled from the
+// leading-zero count (one CLZ on the M3). The library's conversion and an
+// exponent fix-up cost about 35 instructions, this about 15; a tick in
+// contact makes five a finger (docs/qemu.md §4).
 template <int Shift>
 inline float scaled_to_float(std::int32_t v) {
   static_assert(Shift >= 0 && Shift < 64, "a float's exponent range");
-  float f = static_cast<float>(v);
-  std::uint32_t bits;
-  std::memcpy(&bits, &f, sizeof bits);
-  constexpr std::uint32_t kLower = static_cast<std::uint32_t>(Shift) << 23;
-  if ((bits & 0x7F800000u) <= kLower) {
-    // Zero, or a result below the normal range: the plain product.
-    return f * (1.0f / power_of_two(Shift));
-  }
-  bits -= kLower;
+  if (v == 0) return 0.0f;
+  const std::uint32_t magnitude =
+      v < 0 ? 0u - static_cast<std::uint32_t>(v) : static_cast<std::uint32_t>(v);
+  const int zeros = __builtin_clz(magnitude);
+  const std::uint32_t normal = magnitude << zeros;  // the leading 1 at bit 31
+  // Exponent 127 + (31 − zeros) − Shift (never below 1 here), then the 23
+  // bits under the leading 1; the 8 below them round it, half to even (a
+  // carry out of the mantissa steps the exponent, as it should).
+  std::uint32_t bits =
+      (static_cast<std::uint32_t>(158 - Shift - zeros) << 23) + ((normal >> 8) & 0x7FFFFFu);
+  const std::uint32_t rest = normal & 0xFFu;
+  if (rest > 0x80u || (rest == 0x80u && (bits & 1u) != 0)) ++bits;
+  if (v < 0) bits |= 0x80000000u;
+  float f;
   std::memcpy(&f, &bits, sizeof f);
   return f;
 }
