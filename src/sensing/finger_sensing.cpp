@@ -77,19 +77,6 @@ int quadratic_first(int k, int levels) {
 // from node `from` (the last answer: the contact moves little from tick to tick). s increases along
 // the nodes (check_tables), so the distance falls, then rises, and the walk ends where it would
 // rise.
-int FingerSensing::nearest_node_units(const SensingTables& t, const Derived& d, std::int32_t s,
-                                      int from) {
-  // The nodes' s increase (check_tables): the nearest is found against the
-  // midpoints from the last one, a compare or two a tick. Ties go to the
-  // lower node (s <= floor((a + b) / 2) ⇔ 2s <= a + b for integers).
-  const int count = t.node_count;
-  if (count <= 1) return 0;
-  int i = from < count ? (from > 0 ? from : 0) : count - 1;
-  while (i > 0 && s <= d.node_mid[i - 1]) --i;
-  while (i + 1 < count && s > d.node_mid[i]) ++i;
-  return i;
-}
-
 namespace {
 
 float column_s(const SensingTables& t, float column) {
@@ -276,14 +263,6 @@ constexpr std::uint64_t kLineSpreadFloor = 1152922;
 // can come near it) in Q24.
 constexpr std::int32_t kLineSlopeMax = INT32_MAX;
 
-// A line's reading stays within the y range, ±2^30 (±65536 counts).
-constexpr std::int32_t kLineYLimit = 1 << 30;
-
-std::int32_t clamp_line_y(std::int64_t v) {
-  return v > kLineYLimit ? kLineYLimit
-                         : (v < -kLineYLimit ? -kLineYLimit : static_cast<std::int32_t>(v));
-}
-
 }  // namespace
 
 void LineSmoother::add(std::int32_t x, std::int32_t y, std::uint32_t decay_q30) {
@@ -298,13 +277,15 @@ void LineSmoother::add(std::int32_t x, std::int32_t y, std::uint32_t decay_q30) 
               256u;
   gain_q24 = weight_q8 == 256u ? kOne : 0xFFFFFFFFu / weight_q8;
   const std::uint32_t a = gain_q24;
-  const std::int32_t dx = x - mean_x;  // |x|, |mean_x| < 2^30
+  const auto signed_a = static_cast<std::int32_t>(a);  // <= 2^24: one signed multiply
+  const std::int32_t dx = x - mean_x;                  // |x|, |mean_x| < 2^30
   const std::int32_t dy = y - mean_y;
   // a · dx and a · dy, rounded (a floor would bias the means by half a unit
   // a reading); |tx| <= |dx|.
-  const auto tx = static_cast<std::int32_t>((static_cast<std::int64_t>(a) * dx + (1 << 23)) >> 24);
+  const auto tx =
+      static_cast<std::int32_t>((static_cast<std::int64_t>(signed_a) * dx + (1 << 23)) >> 24);
   mean_x += tx;
-  mean_y += static_cast<std::int32_t>((static_cast<std::int64_t>(a) * dy + (1 << 23)) >> 24);
+  mean_y += static_cast<std::int32_t>((static_cast<std::int64_t>(signed_a) * dy + (1 << 23)) >> 24);
   const std::uint32_t keep = kOne - a;
   // cxx ← (1 − a)(cxx + a·dx²), cxy ← (1 − a)(cxy + a·dx·dy): within 2^63.
   cxx = fixed::multiply_fraction<24>(
@@ -339,11 +320,6 @@ void LineSmoother::add(std::int32_t x, std::int32_t y, std::uint32_t decay_q30) 
                                                           : static_cast<std::int32_t>(q);
   }
   slope_q24 = cxy < 0 ? -slope : slope;
-}
-
-std::int32_t LineSmoother::at(std::int32_t x) const {
-  const std::int64_t r = static_cast<std::int64_t>(x) - mean_x;
-  return clamp_line_y(mean_y + ((static_cast<std::int64_t>(slope_q24) * r) >> 24));
 }
 
 float LineSmoother::weight() const {
@@ -1190,7 +1166,10 @@ bool FingerSensing::onset_window(const SensingTables& t, const Derived& d,
   return true;
 }
 
-int FingerSensing::interval_from(const SensingTables& t, const Derived& d, int below) const {
+// Inlined (once a finger a tick): mostly no step at all.
+__attribute__((always_inline)) inline int FingerSensing::interval_from(const SensingTables& t,
+                                                                       const Derived& d,
+                                                                       int below) const {
   while (below < t.level_count && smoothed_line_ >= d.level_line[below]) ++below;
   while (below > 0 && smoothed_line_ < d.level_line[below - 1]) --below;
   return below;

@@ -136,7 +136,14 @@ struct LineSmoother {
   std::int32_t slope_q24 = 0;  // cxy / cxx (regularised), y units per x unit
   // One reading; decay_q30 = 1 − 1/window.
   void add(std::int32_t x, std::int32_t y, std::uint32_t decay_q30);
-  std::int32_t at(std::int32_t x) const;
+  // The line at x, within the y range ±2^30 (inline: two a finger a tick).
+  std::int32_t at(std::int32_t x) const {
+    constexpr std::int64_t kLimit = 1 << 30;
+    const std::int64_t v =
+        mean_y +
+        ((static_cast<std::int64_t>(slope_q24) * (static_cast<std::int64_t>(x) - mean_x)) >> 24);
+    return static_cast<std::int32_t>(v > kLimit ? kLimit : (v < -kLimit ? -kLimit : v));
+  }
   // The weight is at least 4 (a line through fewer readings is mostly noise).
   bool readable() const { return weight_q8 >= 4 * 256; }
   float weight() const;    // Σ decay^age
@@ -407,6 +414,22 @@ class FingerSensing {
   // each update, a FingerSensing on its own is finger 0.
   std::uint8_t finger_index_ = 0;
 };
+
+// Inlined (once a finger a tick): the call would be most of its cost.
+__attribute__((always_inline)) inline int FingerSensing::nearest_node_units(const SensingTables& t,
+                                                                            const Derived& d,
+                                                                            std::int32_t s,
+                                                                            int from) {
+  // The nodes' s increase (check_tables): the nearest is found against the
+  // midpoints from the last one, a compare or two a tick. Ties go to the
+  // lower node (s <= floor((a + b) / 2) ⇔ 2s <= a + b for integers).
+  const int count = t.node_count;
+  if (count <= 1) return 0;
+  int i = from < count ? (from > 0 ? from : 0) : count - 1;
+  while (i > 0 && s <= d.node_mid[i - 1]) --i;
+  while (i + 1 < count && s > d.node_mid[i]) ++i;
+  return i;
+}
 
 class GripperSensing {
  public:

@@ -10,11 +10,13 @@
 
 namespace ropegrip::sensing::fixed {
 
-inline int leading_zeros(std::uint32_t v) {
+// Inlined always: one CLZ (two for 64 bits), where a call would cost more
+// than the count (the image is built for size, -Os).
+__attribute__((always_inline)) inline int leading_zeros(std::uint32_t v) {
   return v == 0 ? 32 : __builtin_clz(v);
 }
 
-inline int leading_zeros(std::uint64_t v) {
+__attribute__((always_inline)) inline int leading_zeros(std::uint64_t v) {
   const auto high = static_cast<std::uint32_t>(v >> 32);
   return high != 0 ? __builtin_clz(high) : 32 + leading_zeros(static_cast<std::uint32_t>(v));
 }
