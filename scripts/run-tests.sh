@@ -29,6 +29,13 @@ cmake --build --preset firmware-arm-cortex-m3 --target ropegrip-stm32f103-memory
 echo "== qemu"
 timeout 600 ./build/host-release/src/firmware/ports/qemu/host/ropegrip-qemu-run \
   --elf build/firmware-arm-cortex-m3/src/firmware/ports/qemu/ropegrip-qemu.elf
+# The profile of the sensing update by function (tools/qemu_profile, QEMU's
+# instruction trace) on the short lost-link case: its mean must agree with
+# the harness's SysTick figure.
+echo "== qemu profile"
+timeout 600 /usr/bin/python3 tools/qemu_profile/profile.py --case lost-link --updates all --check \
+  --harness build/host-release/src/firmware/ports/qemu/host/ropegrip-qemu-run \
+  --elf build/firmware-arm-cortex-m3/src/firmware/ports/qemu/ropegrip-qemu.elf
 # The protocol decoder under libFuzzer for a short run (issue 5): any crash,
 # sanitizer report or bad frame it accepts fails the run.
 echo "== fuzz"
