@@ -133,6 +133,18 @@ TEST(FixedPoint, IntegerQuadraticFollowsTheExactPolynomial) {
                                          std::fabs(c2) * static_cast<double>(d) * d);
       ASSERT_NEAR(p.at(d), exact, bound) << c0 << " " << c1 << " " << c2 << " at " << d;
     }
+    // Outside the range it stays defined (the sanitizer build checks): below
+    // it reads the value at 0, and up to 1.9 · d_max the polynomial.
+    ASSERT_EQ(p.at(-5), p.at(0));
+    const auto beyond = static_cast<std::int32_t>(1.9f * d_max);
+    const double exact = static_cast<double>(c0) + static_cast<double>(c1) * beyond +
+                         static_cast<double>(c2) * beyond * beyond;
+    if (std::fabs(exact) < 2e9) {
+      const double bound = 4.0 + 1e-6 * (std::fabs(c0) + std::fabs(c1) * beyond +
+                                         std::fabs(c2) * static_cast<double>(beyond) * beyond);
+      ASSERT_NEAR(p.at(beyond), exact, bound) << c0 << " " << c1 << " " << c2 << " at " << beyond;
+    }
+    (void)p.at(INT32_MAX);
   }
 }
 
