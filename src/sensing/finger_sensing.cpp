@@ -361,10 +361,9 @@ void FingerSensing::smooth(const Derived& d, std::int32_t x, std::int32_t y) {
   // The prediction is the combined line at the last reading, carried to x
   // along the combined slope (the same as both lines read at x, to a unit).
   if (wide_.readable()) {
+    const std::int32_t run = x - last_x_;  // both within ±2^30
     const std::int64_t predicted =
-        smoothed_line_ + ((static_cast<std::int64_t>(smoothed_slope_q24_) *
-                           (static_cast<std::int64_t>(x) - last_x_)) >>
-                          24);
+        smoothed_line_ + ((static_cast<std::int64_t>(smoothed_slope_q24_) * run) >> 24);
     const std::int64_t off = static_cast<std::int64_t>(y) - predicted;
     if ((off > d.gate_line || off < -d.gate_line) && outliers_ < 3) {
       ++outliers_;

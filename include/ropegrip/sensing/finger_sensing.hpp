@@ -139,9 +139,8 @@ struct LineSmoother {
   // The line at x, within the y range ±2^30 (inline: two a finger a tick).
   std::int32_t at(std::int32_t x) const {
     constexpr std::int64_t kLimit = 1 << 30;
-    const std::int64_t v =
-        mean_y +
-        ((static_cast<std::int64_t>(slope_q24) * (static_cast<std::int64_t>(x) - mean_x)) >> 24);
+    const std::int32_t run = x - mean_x;  // |x|, |mean_x| < 2^30: one 32×32 multiply
+    const std::int64_t v = mean_y + ((static_cast<std::int64_t>(slope_q24) * run) >> 24);
     return static_cast<std::int32_t>(v > kLimit ? kLimit : (v < -kLimit ? -kLimit : v));
   }
   // The weight is at least 4 (a line through fewer readings is mostly noise).
