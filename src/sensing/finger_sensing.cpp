@@ -138,6 +138,7 @@ void DriveTracker::prepare(const SensingTables& t) {
   // undefined conversion: every float is range-checked before it becomes
   // an integer.
   scale_for_ = &t;
+  angle_current_ = false;  // the next update computes it on these tables
   const float per_mm = t.microsteps_per_mm * 256.0f;
   // At most 2.6·10⁹ (10 mm at 10⁶ microsteps a mm): within 32 bits unsigned
   // (a float's conversion to 64 bits would bring in the double routines).
@@ -169,10 +170,11 @@ void DriveTracker::prepare(const SensingTables& t) {
 void DriveTracker::update(const SensingTables& t, std::int32_t microsteps) {
   if (scale_for_ != &t) {
     prepare(t);
-  } else if (started_ && microsteps == last_microsteps_) {
+  } else if (started_ && angle_current_ && microsteps == last_microsteps_) {
     moving_ = false;  // the links and the angle are where the last update left them
     return;
   }
+  angle_current_ = true;
   const std::int64_t travel = static_cast<std::int64_t>(microsteps) * 256;
   if (!started_) {
     // As after an opening move: the links sit where the sleeve is, with the
@@ -1341,10 +1343,10 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
   for (int k = 0; k < kMaxLevels; ++k)
     level_line[k] = k < t.level_count ? fixed::to_fixed(t.level_counts[k], 14) : INT32_MAX;
   for (int i = 0; i + 1 < kMaxContactNodes; ++i) {
-    // Within ±2^30 each (check_tables: s below 10⁴ mm), so the sum fits.
-    const std::int32_t a = i < t.node_count ? fixed::to_fixed(t.nodes[i].s_mm, 16) : 0;
-    const std::int32_t b = i + 1 < t.node_count ? fixed::to_fixed(t.nodes[i + 1].s_mm, 16) : 0;
-    node_mid[i] = (a + b) >> 1;  // floor
+    // check_tables: s below 10⁴ mm, and apart in these units.
+    const std::int64_t a = i < t.node_count ? fixed::to_fixed(t.nodes[i].s_mm, 16) : 0;
+    const std::int64_t b = i + 1 < t.node_count ? fixed::to_fixed(t.nodes[i + 1].s_mm, 16) : 0;
+    node_mid[i] = static_cast<std::int32_t>((a + b) >> 1);  // floor
   }
   for (int below = 1; below <= kPendingIntervals; ++below)  // after level_line
     build_pending_basis(t, *this, below, &pending[below - 1]);
@@ -1488,7 +1490,7 @@ void FingerSensing::estimate_paper(const SensingTables& t, const Derived& d, std
     // The best node (the least mismatch, the lowest index of equals)
     // changes only through the refreshed node: all of them are looked at
     // again only when the best one got worse.
-    if (i == paper_best_ && mi > paper_best_mismatch_) {
+    if ((i == paper_best_ && mi > paper_best_mismatch_) || paper_best_ >= count) {
       paper_best_ = -1;
       paper_best_mismatch_ = kNoCandidate;
       for (int n = 0; n < count; ++n) {

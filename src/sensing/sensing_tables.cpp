@@ -146,7 +146,10 @@ TablesCheck check_tables(const SensingTables& t) {
   for (int i = 0; i < t.node_count; ++i) {
     const PaperNode& n = t.nodes[i];
     if (n.node_id < 1) return bad("nodes.node_id", i);
-    if (!finite_in(n.s_mm, 0.0f, 1e4f) || (i > 0 && !(n.s_mm > t.nodes[i - 1].s_mm)))
+    // Increasing, and apart by more than the 2^-16 mm the MCU compares
+    // them in (its nearest-node walk, FingerSensing).
+    if (!finite_in(n.s_mm, 0.0f, 1e4f) ||
+        (i > 0 && !(n.s_mm > t.nodes[i - 1].s_mm + 1.0f / 32768.0f)))
       return bad("nodes.s_mm", i);
     if (!finite_in(n.distance_to_tip_mm, 0.0f, 2000.0f)) return bad("nodes.distance_to_tip_mm", i);
     if (!finite_in(n.k_i9_n_per_mm, 1e-6f, 1e6f)) return bad("nodes.k_i9_n_per_mm", i);

@@ -82,6 +82,27 @@ int first_contact(const StreamRun& r) {
   return -1;
 }
 
+// While the position holds the drive does no work; tables prepared anew
+// (the public prepare()) are used at the next update all the same (a
+// review: the angle stayed the old tables').
+TEST(DriveTracker, NewTablesTakeEffectAtAHeldPosition) {
+  const SensingTables t1 = synthetic_tables();
+  SensingTables t2 = t1;
+  t2.microsteps_per_mm *= 0.5f;
+  DriveTracker held, fresh;
+  held.update(t1, 0);
+  held.update(t1, 1200);
+  held.update(t1, 1200);
+  EXPECT_FALSE(held.moving());
+  held.prepare(t2);
+  held.update(t2, 1200);
+  fresh.update(t2, 0);
+  fresh.update(t2, 1200);
+  EXPECT_GT(held.finger_angle_rad(), 0.0f);
+  EXPECT_EQ(held.finger_angle_units(), fresh.finger_angle_units());
+  EXPECT_FALSE(held.moving());
+}
+
 TEST(DriveTracker, TakesUpThePlayBeforeTheFingerTurns) {
   const SensingTables t = synthetic_tables();
   DriveTracker d;
@@ -305,6 +326,36 @@ TEST(FingerSensing, ModelNodeIsTheNearestFromAnyStart) {
     }
   }
   EXPECT_GT(ties, 0);
+}
+
+// Tables with fewer nodes in the middle of a contact (a review: the best
+// node stayed one past the new count): the best is looked for again.
+TEST(FingerSensing, PaperMethodsBestNodeFollowsFewerNodes) {
+  const SensingTables t = twelve_node_tables();
+  SensingTables fewer = t;
+  fewer.node_count = 3;
+  fewer.prior_node_index = 1;
+  DriveTracker drive;
+  FingerSensing finger;
+  std::int32_t microsteps = 0;
+  bool switched = false;
+  for (int k = 0; k < 1400; ++k) {
+    if (k >= 300) microsteps += 4;
+    const SensingTables& now = switched ? fewer : t;
+    drive.update(now, microsteps);
+    const float turn = drive.finger_angle_rad() - 0.05f;
+    const auto code =
+        static_cast<std::uint16_t>(std::lround(2048.3f + (turn > 0.0f ? 1500.0f * turn : 0.0f)));
+    finger.update(now, drive, code, static_cast<std::uint32_t>(k) * 1000u);
+    if (!switched && FingerSensingTestAccess::paper_best(finger) >= fewer.node_count) {
+      switched = true;
+      continue;
+    }
+    if (switched) {
+      ASSERT_LT(FingerSensingTestAccess::paper_best(finger), fewer.node_count) << k;
+    }
+  }
+  EXPECT_TRUE(switched);
 }
 
 // The best node is kept up through the refreshed node alone (a scan only

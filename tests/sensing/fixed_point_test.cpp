@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <random>
 
 #include "ropegrip/sensing/finger_sensing.hpp"
@@ -119,7 +120,7 @@ TEST(FixedPoint, IntegerQuadraticFollowsTheExactPolynomial) {
   std::mt19937 rng(13);
   std::uniform_real_distribution<float> unit(-1.0f, 1.0f);
   for (int k = 0; k < 20000; ++k) {
-    const float d_max = std::ldexp(1.0f, 4 + static_cast<int>(rng() % 22));
+    const float d_max = std::ldexp(1.0f, 4 + static_cast<int>(rng() % 27));  // up to 2^30
     const float c0 = std::ldexp(unit(rng), 20 + static_cast<int>(rng() % 10));
     const float c1 = std::ldexp(unit(rng), -static_cast<int>(rng() % 24)) * 1e4f;
     const float c2 = unit(rng) * std::fabs(c1) / d_max;  // curvature at most the slope's size
@@ -146,6 +147,18 @@ TEST(FixedPoint, IntegerQuadraticFollowsTheExactPolynomial) {
     }
     (void)p.at(INT32_MAX);
   }
+  // Ranges from 2^31, infinite or NaN, and NaN coefficients: defined (the
+  // sanitizer build checks), and NaN reads as 0.
+  const float inf = std::numeric_limits<float>::infinity(), nan = std::nanf("");
+  for (const float d_max : {2147483648.0f, 4e9f, inf, nan, 0.5f, 0.0f, -3.0f}) {
+    for (const float c : {0.0f, 1.0f, -7e5f, 3e12f, inf, -inf, nan}) {
+      const fixed::IntegerQuadratic p = fixed::build_quadratic(1.0f, c, c, d_max);
+      for (const std::int32_t d : {INT32_MIN, -1, 0, 1, 1000, INT32_MAX}) (void)p.at(d);
+    }
+  }
+  EXPECT_EQ(fixed::build_quadratic(0.0f, nan, nan, 100.0f).at(50), INT32_MIN);  // the negative end
+  EXPECT_EQ(fixed::build_quadratic(5.0f, 2.0f, 0.0f, nan).at(50), 5);  // the value at 0 only
+  EXPECT_EQ(fixed::build_quadratic(5.0f, 2.0f, 0.0f, 0.5f).at(50), 5);
 }
 
 // A slope beyond 2^31 output units a d unit does not fit 31 bits (the
@@ -156,31 +169,38 @@ TEST(FixedPoint, IntegerQuadraticFollowsTheExactPolynomial) {
 // checks), and a slope and curvature of one sign saturate on their side,
 // monotone.
 TEST(FixedPoint, IntegerQuadraticSaturatesPastAThirtyOneBitSlope) {
-  for (const float c1 : {1e10f, -1e10f, 3e12f, -3e12f}) {
-    for (const float c2 : {0.0f, 1e3f, -1e3f, 1e6f}) {
-      const float d_max = 16777216.0f;
-      const fixed::IntegerQuadratic p = fixed::build_quadratic(0.0f, c1, c2, d_max);
-      std::int64_t last = 0;
-      for (std::int32_t d = 1; d <= 16777216; d *= 2) {
-        const double exact = static_cast<double>(c1) * d + static_cast<double>(c2) * d * d;
-        const std::int32_t v = p.at(d);
-        const bool one_sign = c2 == 0.0f || (c1 > 0) == (c2 > 0);
-        if (one_sign && exact >= 2147483647.0) {
-          ASSERT_EQ(v, INT32_MAX) << c1 << " " << c2 << " at " << d;
-        } else if (one_sign && exact <= -2147483648.0) {
-          ASSERT_EQ(v, INT32_MIN) << c1 << " " << c2 << " at " << d;
-        }
-        if (one_sign) {
-          if (c1 > 0) {
-            ASSERT_GE(v, last) << c1 << " " << c2 << " at " << d;
-          } else {
-            ASSERT_LE(v, last) << c1 << " " << c2 << " at " << d;
+  // A review found steep-but-exact slopes (5·10⁸ a unit) read as a flat
+  // line once d_max passed 2^27: the ranges up to 2^31 are checked too.
+  for (const float d_max : {16777216.0f, 134217728.0f, 268435456.0f, 1073741824.0f, 2147483520.0f})
+    for (const float c1 : {1e10f, -1e10f, 3e12f, -3e12f, 5e8f, -5e8f}) {
+      for (const float c2 : {0.0f, 1e3f, -1e3f, 1e6f}) {
+        const fixed::IntegerQuadratic p = fixed::build_quadratic(0.0f, c1, c2, d_max);
+        std::int64_t last = 0;
+        for (std::int64_t wide_d = 1; wide_d <= static_cast<std::int64_t>(d_max); wide_d *= 2) {
+          const auto d = static_cast<std::int32_t>(wide_d);
+          const double exact = static_cast<double>(c1) * d + static_cast<double>(c2) * d * d;
+          const std::int32_t v = p.at(d);
+          const bool one_sign = c2 == 0.0f || (c1 > 0) == (c2 > 0);
+          if (one_sign && exact >= 2147483647.0) {
+            ASSERT_EQ(v, INT32_MAX) << c1 << " " << c2 << " at " << d;
+          } else if (one_sign && exact <= -2147483648.0) {
+            ASSERT_EQ(v, INT32_MIN) << c1 << " " << c2 << " at " << d;
           }
+          if (one_sign) {
+            if (c1 > 0) {
+              ASSERT_GE(v, last) << c1 << " " << c2 << " at " << d;
+            } else {
+              ASSERT_LE(v, last) << c1 << " " << c2 << " at " << d;
+            }
+          }
+          // Exact while the value fits (the old 64-bit reading was).
+          if (std::fabs(exact) < 2e9 && std::fabs(c1 + static_cast<double>(c2) * d_max) < 2e9) {
+            ASSERT_NEAR(v, exact, 2.0 + 1e-6 * std::fabs(exact)) << c1 << " " << c2 << " at " << d;
+          }
+          last = v;
         }
-        last = v;
       }
     }
-  }
 }
 
 // The location fit's clamped one-parameter line (docs/sensing.md §8)

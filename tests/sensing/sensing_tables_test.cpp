@@ -153,6 +153,13 @@ TEST(SensingTables, AValidCrcOverInconsistentValuesIsRefusedByField) {
   t = blob_tables();
   t.tip_x_mm = -2500.0f;
   EXPECT_STREQ(check_tables(t).field, "tip_x_mm");
+  // Nodes the MCU's 2^-16 mm cannot tell apart (its nearest-node walk).
+  t = blob_tables();
+  ASSERT_GE(t.node_count, 3);
+  t.nodes[2].s_mm = t.nodes[1].s_mm + 1e-5f;
+  c = check_tables(t);
+  EXPECT_STREQ(c.field, "nodes.s_mm");
+  EXPECT_EQ(c.index, 2);
   t = blob_tables();
   t.nodes[2].distance_to_tip_mm = 2001.0f;
   c = check_tables(t);

@@ -109,6 +109,7 @@ class DriveTracker {
 
  private:
   bool started_ = false;
+  bool angle_current_ = false;  // angle_units_ is for the position and tables of the last update
   bool moving_ = false;
   bool has_moved_ = false;
   std::int32_t last_microsteps_ = 0;

@@ -128,27 +128,39 @@ inline std::int32_t to_fixed(float v, int shift) {
 // multiply's high word or a fixed shift of it: about 12 instructions, where
 // shifts chosen per product cost 43.
 struct IntegerQuadratic {
-  std::int32_t c0 = 0;    // the value at d = 0, output units
-  std::int32_t c1 = 0;    // (c1 + c2·d) at d = 0, · 2^s (|.| < 2^28 over the range)
-  std::int32_t c2 = 0;    // c2 · 2^(s − k + 32 − q2)
-  std::uint8_t k = 0;     // d_max · 2^k < 2^31
-  std::uint8_t q2 = 0;    // the curvature product's high word, shifted up by q2 (0 or 1)
-  std::uint8_t out = 32;  // s + k: the outer product's shift (32: its high word)
+  std::int32_t c0 = 0;  // the value at d = 0, output units
+  // Read through high words (fast): (c1 + c2·d) at d = 0, · 2^s, and
+  // c2 · 2^(s − k + 32 − q2). Otherwise: c1 · 2^out and c2 · 2^(out + q2).
+  std::int32_t c1 = 0;
+  std::int32_t c2 = 0;
+  std::uint8_t k = 0;    // d_max · 2^k < 2^31
+  std::uint8_t q2 = 0;   // fast: the curvature's high word shifted up by q2 (0 or 1)
+  std::uint8_t out = 0;  // otherwise: the outer product's shift (s1), q2 the inner's (q)
+  bool fast = false;     // the value's range over [0, d_max] is below about 2^27 units
   // d in [0, d_max] (the callers clamp it); clamped here to [0, 2^(31 − k))
-  // only so that the shift is defined (then d < 2·d_max: the curvature
-  // part within 2^30 and the inner part within 3 · 2^28, no overflow).
+  // only so that the shifts are defined (then d < 2·d_max: no overflow).
   std::int32_t at(std::int32_t d) const {
     const std::int32_t top = INT32_MAX >> k;
-    const std::int32_t u = (d < 0 ? 0 : (d > top ? top : d)) << k;
-    const auto curvature =
-        static_cast<std::int32_t>((static_cast<std::int64_t>(c2) * u) >> 32) * (1 << q2);
-    const std::int64_t product = static_cast<std::int64_t>(c1 + curvature) * u;
-    if (out == 32) {  // the usual case: the high word (|.| < 2^30), one 32-bit add
-      const auto part = static_cast<std::int32_t>(product >> 32);
+    const std::int32_t dc = d < 0 ? 0 : (d > top ? top : d);
+    if (fast) {  // the usual case: u = d · 2^k, both products' high words, rounded
+      constexpr std::int64_t kHalf = std::int64_t{1} << 31;
+      const std::int32_t u = dc << k;
+      const auto curvature =
+          static_cast<std::int32_t>((static_cast<std::int64_t>(c2) * u + kHalf) >> 32);
+      const std::int32_t inner = c1 + curvature * (1 << q2);  // |.| < 3 · 2^28
+      const auto part =
+          static_cast<std::int32_t>((static_cast<std::int64_t>(inner) * u + kHalf) >> 32);
       std::int32_t v;
       if (__builtin_add_overflow(c0, part, &v)) v = part > 0 ? INT32_MAX : INT32_MIN;
       return v;
     }
+    // Larger ranges: shifts chosen per quadratic, every intermediate in 64
+    // bits; past d_max (up to the clamp) the product may leave them: then
+    // the value is beyond the int32 range, saturated by its sign.
+    const std::int64_t inner = c1 + ((static_cast<std::int64_t>(c2) * dc) >> q2);
+    std::int64_t product;
+    if (__builtin_mul_overflow(inner, static_cast<std::int64_t>(dc), &product))
+      return inner > 0 ? INT32_MAX : INT32_MIN;
     const std::int64_t v = c0 + (product >> out);
     return v > INT32_MAX ? INT32_MAX : (v < INT32_MIN ? INT32_MIN : static_cast<std::int32_t>(v));
   }
@@ -166,51 +178,56 @@ inline int fit_shift_q30(float v) {
   return s < 0 ? 0 : (s > 62 ? 62 : s);
 }
 
-// 2^s as a float for −63 < s < 64 (power_of_two for the negative ones too).
-inline float power_of_two_signed(int s) {
-  return s >= 0 ? power_of_two(s) : 1.0f / power_of_two(-s);
-}
-
-// c0 + c1·d + c2·d² (float, output units) for 0 <= d <= d_max (d_max <
-// 2^31). The inner part (c1 + c2·d) · 2^s is linear in d, so its largest
-// magnitude over the range is at an end: s is the largest with that below
-// 2^28 (and s + k <= 32). A slope too steep for s >= −k (beyond 2^31
-// output units a d unit and more; the sensing builds none: check_tables
-// bounds the levels' spacing) becomes the steepest line of its larger
-// end's sign: safe, and saturating, not exact.
+// c0 + c1·d + c2·d² (float, output units) for 0 <= d <= d_max (a d_max
+// from 2^31 is taken as 2^31 − 128): read through high words when the
+// inner part (c1 + c2·d), scaled for that, stays below 2^28 (a value range
+// of about 2^27 units: every read-out the sensing builds), else with
+// shifts chosen for the quadratic, exact in 64 bits as well.
 inline IntegerQuadratic build_quadratic(float c0, float c1, float c2, float d_max) {
   IntegerQuadratic p;
   p.c0 = to_fixed(c0, 0);
-  const auto d_top = static_cast<std::uint32_t>(d_max >= 1.0f ? d_max : 0.0f);
-  const int bits = d_top > 0 ? 32 - leading_zeros(d_top) : 1;
-  const int k = 31 - bits;  // d_top · 2^k in [2^30, 2^31)
+  // Below 1 (or NaN): d = 0 only; from 2^31 (or infinite): 2^31 − 128.
+  const float range = d_max >= 1.0f ? (d_max < 2147483648.0f ? d_max : 2147483520.0f) : 0.0f;
+  const auto d_top = static_cast<std::uint32_t>(range);
+  if (d_top == 0) return p;                        // the value at 0 only
+  const int k = 31 - (32 - leading_zeros(d_top));  // d_top · 2^k in [2^30, 2^31)
   p.k = static_cast<std::uint8_t>(k);
-  const float end = c1 + c2 * d_max;
+  // c1 + c2·d over the range is linear: its largest magnitude is at an end.
+  const float end = c1 + c2 * range;
   const float inner = (c1 < 0.0f ? -c1 : c1) > (end < 0.0f ? -end : end) ? c1 : end;
-  // |inner| · 2^s < 2^28, from the float's exponent E (|inner| < 2^(E+1)).
-  std::uint32_t bits_of_inner;
-  std::memcpy(&bits_of_inner, &inner, sizeof bits_of_inner);
-  const int biased = static_cast<int>((bits_of_inner >> 23) & 0xFFu);
-  int s = biased == 0 ? 62 : (biased == 255 ? -1000 : 27 - (biased - 127));  // 0; inf, NaN
-  if (s > 32 - k) s = 32 - k;
-  if (s < -k) {
-    p.c1 = inner > 0.0f ? (1 << 28) - 1 : -((1 << 28) - 1);  // NaN: the negative end
-    p.out = 0;
+  if (!(inner < 2147483648.0f && inner > -2147483648.0f)) {
+    // Beyond 2^31 output units a d unit (the sensing builds none:
+    // check_tables bounds the levels' spacing): the steepest line of its
+    // larger end's sign, safe and saturating, not exact. NaN: the negative end.
+    p.c1 = inner > 0.0f ? INT32_MAX : INT32_MIN;
     return p;
   }
-  p.out = static_cast<std::uint8_t>(s + k);
-  p.c1 = to_fixed(c1 * power_of_two_signed(s), 0);
-  if (d_top == 0) return p;  // d = 0 only: no curvature to read
-  // c2 · 2^(s − k + 32) is at most 2^31 (its part of the inner range,
-  // 2^29, over u's range, >= 2^30): q2 brings it within 30 bits.
-  float curvature = c2 * power_of_two_signed(s - k + 32);
-  int q2 = 0;
-  while (q2 < 1 && !(curvature < 1073741824.0f && curvature > -1073741824.0f)) {
-    curvature *= 0.5f;
-    ++q2;
+  // Fast when |inner| · 2^(32 − k) < 2^28 (from the float's exponent E:
+  // |inner| < 2^(E+1)): so that up to 2·d_max the inner part stays within
+  // 3 · 2^28 and the curvature's coefficient within 2^31.
+  std::uint32_t inner_bits;
+  std::memcpy(&inner_bits, &inner, sizeof inner_bits);
+  const int biased = static_cast<int>((inner_bits >> 23) & 0xFFu);
+  const int s_fast = 32 - k;
+  if (biased == 0 || 27 - (biased - 127) >= s_fast) {
+    p.fast = true;
+    p.c1 = to_fixed(c1 * power_of_two(s_fast), 0);
+    float curvature = c2 * power_of_two(64 - 2 * k);  // c2 · 2^(s − k + 32), <= 2^31
+    if (!(curvature < 1073741824.0f && curvature > -1073741824.0f)) {
+      curvature *= 0.5f;
+      p.q2 = 1;
+    }
+    p.c2 = to_fixed(curvature, 0);
+    return p;
   }
-  p.q2 = static_cast<std::uint8_t>(q2);
-  p.c2 = to_fixed(curvature, 0);
+  const int s1 = fit_shift_q30(inner);
+  p.out = static_cast<std::uint8_t>(s1);
+  p.c1 = to_fixed(c1, s1);
+  const float c2_scaled = c2 * power_of_two(s1);
+  int q = fit_shift_q30(c2_scaled);
+  if (q + s1 > 62) q = 62 - s1;
+  p.q2 = static_cast<std::uint8_t>(q);
+  p.c2 = to_fixed(c2_scaled, q);
   return p;
 }
 
