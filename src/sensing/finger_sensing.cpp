@@ -1222,10 +1222,15 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
   // The first intervals' weights are derived with the tables; past them
   // (the fit has not come in after several levels: rare) they are built
   // now, in float.
-  PendingBasis built;
+  // (Only then a basis here: its construction alone clears 100 bytes.)
+  const auto point_on_built_basis = [&] {
+    PendingBasis built;
+    build_pending_basis(t, d, below, &built);  // below the first level: no quadratic
+    return PendingPoint(d.level_line, built, smoothed_line_);
+  };
   const bool derived = below >= 1 && below <= kPendingIntervals;
-  if (!derived) build_pending_basis(t, d, below, &built);  // below the first level: no quadratic
-  PendingPoint point(d.level_line, derived ? d.pending[below - 1] : built, smoothed_line_);
+  PendingPoint point = derived ? PendingPoint(d.level_line, d.pending[below - 1], smoothed_line_)
+                               : point_on_built_basis();
   OnsetWindow window;
   const bool windowed = onset_window(t, d, &window);
   const int last = t.column_count - 1;
@@ -1234,26 +1239,35 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
   std::int64_t others_q24 = 0;  // the columns on neither (rare here)
   int included = 0;
   int first_in = last, last_in = 0;
+  // The whole table for each finger in the first readings of a contact:
+  // what varies by column is tested in it, the rest hoisted. A column
+  // reaching more than below + 1 levels is on the quadratic from level
+  // below − 1 (slot 0), one reaching below + 1 on that from below − 2
+  // (slot 1: quadratic_first(below, levels)).
+  const int need = window.second ? 2 : 1;  // levels a column needs for its onset turn
+  const bool second = window.second;
+  const std::int32_t low = window.low, high = window.high;
   for (int j = 0; j <= last; ++j) {
     const int levels = t.column_levels[j];
     if (windowed) {
-      const std::int32_t rj = onset_turn(t, j, window.second);
-      if (rj == kNoOnsetTurn || rj < window.low || rj > window.high) continue;
+      if (levels < need) continue;  // no onset turn that far (kNoOnsetTurn)
+      const std::int16_t* r = t.rotation[j];
+      const std::int32_t rj = second ? r[1] - r[0] : r[0];
+      if (rj < low || rj > high) continue;
     }
     ++included;
     first_in = j < first_in ? j : first_in;
     last_in = j;
-    const int k = below < levels ? below : levels;
     const std::int16_t* f = t.force[j];
-    if (levels >= 1 && k == 0) {
+    if (below == 0 && levels >= 1) {
       sum0 += f[0];
-    } else if (levels >= 3 && k > 0 && k < levels) {
-      const int a = quadratic_first(k, levels);
-      // k = below here, so a is below − 1 or below − 2.
-      std::int32_t* s3 = sum[a == below - 1 ? 0 : 1];
-      s3[0] += f[a];
-      s3[1] += f[a + 1];
-      s3[2] += f[a + 2];
+    } else if (below > 0 && levels >= 3 && below < levels) {
+      const int slot = below + 1 < levels ? 0 : 1;
+      const std::int16_t* q = f + below - 1 - slot;
+      std::int32_t* s3 = sum[slot];
+      s3[0] += q[0];
+      s3[1] += q[1];
+      s3[2] += q[2];
     } else {
       bool beyond = false;
       others_q24 += point.value_q24(t, j, f, true, &beyond);
