@@ -17,7 +17,6 @@ constexpr float kUnobservableSigmaMm = 3.0f;
 // Readings the free baseline needs before an outlier is a spike rather than
 // a bad reference (FingerSensing::update).
 constexpr std::uint32_t kBaselineSettleReadings = 3;
-// The paper method refreshes this many nodes' mismatches an update, in turn.
 
 // The fits' angle unit: kRotationScale / 2^kFitShift rad (2·10⁻⁸ rad), the
 // tables' rotation unit 2^kFitShift finer, so that a level's turn less a
@@ -64,7 +63,8 @@ std::int32_t code_difference(std::uint16_t code, std::uint16_t reference, std::u
 
 // The first level of the quadratic of a column with `levels` levels, m
 // between its levels k−1 and k (0 < k < levels, levels >= 3).
-int quadratic_first(int k, int levels) {
+// Inlined: the read-out before the fit asks it for every column.
+__attribute__((always_inline)) inline int quadratic_first(int k, int levels) {
   int a = k - 1;
   if (a + 2 >= levels) a = levels - 3;
   if (a < 0) a = 0;
@@ -73,10 +73,6 @@ int quadratic_first(int k, int levels) {
 
 }  // namespace
 
-// The node nearest to s (2^-16 mm, against the nodes' in Derived), the lower one of a tie, walking
-// from node `from` (the last answer: the contact moves little from tick to tick). s increases along
-// the nodes (check_tables), so the distance falls, then rises, and the walk ends where it would
-// rise.
 namespace {
 
 float column_s(const SensingTables& t, float column) {
@@ -1085,7 +1081,9 @@ namespace {
 // kNoOnsetTurn if the column does not reach that far.
 constexpr std::int32_t kNoOnsetTurn = INT32_MIN;
 
-inline std::int32_t onset_turn(const SensingTables& t, int j, bool second) {
+// Inlined: the read-out before the fit asks it for every column.
+__attribute__((always_inline)) inline std::int32_t onset_turn(const SensingTables& t, int j,
+                                                              bool second) {
   if (t.column_levels[j] < (second ? 2 : 1)) return kNoOnsetTurn;
   return second ? t.rotation[j][1] - t.rotation[j][0] : t.rotation[j][0];
 }
@@ -1240,20 +1238,14 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
   int included = 0;
   int first_in = last, last_in = 0;
   // The whole table for each finger in the first readings of a contact:
-  // what varies by column is tested in it, the rest hoisted. A column
-  // reaching more than below + 1 levels is on the quadratic from level
-  // below − 1 (slot 0), one reaching below + 1 on that from below − 2
-  // (slot 1: quadratic_first(below, levels)).
-  const int need = window.second ? 2 : 1;  // levels a column needs for its onset turn
+  // the window's bounds hoisted, the helpers inlined.
   const bool second = window.second;
   const std::int32_t low = window.low, high = window.high;
   for (int j = 0; j <= last; ++j) {
     const int levels = t.column_levels[j];
     if (windowed) {
-      if (levels < need) continue;  // no onset turn that far (kNoOnsetTurn)
-      const std::int16_t* r = t.rotation[j];
-      const std::int32_t rj = second ? r[1] - r[0] : r[0];
-      if (rj < low || rj > high) continue;
+      const std::int32_t rj = onset_turn(t, j, second);
+      if (rj == kNoOnsetTurn || rj < low || rj > high) continue;
     }
     ++included;
     first_in = j < first_in ? j : first_in;
@@ -1262,12 +1254,11 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
     if (below == 0 && levels >= 1) {
       sum0 += f[0];
     } else if (below > 0 && levels >= 3 && below < levels) {
-      const int slot = below + 1 < levels ? 0 : 1;
-      const std::int16_t* q = f + below - 1 - slot;
-      std::int32_t* s3 = sum[slot];
-      s3[0] += q[0];
-      s3[1] += q[1];
-      s3[2] += q[2];
+      const int a = quadratic_first(below, levels);  // below − 1 or below − 2
+      std::int32_t* s3 = sum[a == below - 1 ? 0 : 1];
+      s3[0] += f[a];
+      s3[1] += f[a + 1];
+      s3[2] += f[a + 2];
     } else {
       bool beyond = false;
       others_q24 += point.value_q24(t, j, f, true, &beyond);
@@ -1645,7 +1636,6 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
                                         : (turn_units < -kLineXLimit ? -kLineXLimit : turn_units);
   const std::int32_t x = turn_units * (1 << kLineXShift);
   smooth(derived, x, pressed_q8 * (1 << kLineYShift));
-
   record_levels(t, derived, x);
   // A lone finger fits here: the location fit a new level asks for, or
   // else one pair of the object fit's sweep (docs/sensing.md §4, §7).
@@ -1820,10 +1810,9 @@ void GripperSensing::ask_for_work(const SensingTables& tables) {
       job.fitted = false;
     }
   }
-  // The object sweeps, one finger at a time in turn (only while the drive
-  // is still: wants_object_sweep).
+  // The object sweeps, one finger at a time in turn.
   SweepJob& sweep = sweep_job_;
-  for (int n = 0, i = object_turn_; n < kFingerCount && !sweep.busy && !drive_.moving();
+  for (int n = 0, i = object_turn_; n < kFingerCount && !sweep.busy;
        ++n, i = i + 1 < kFingerCount ? i + 1 : 0) {
     FingerSensing& f = fingers_[i];
     if (!f.wants_object_sweep(tables, drive_.moving())) continue;

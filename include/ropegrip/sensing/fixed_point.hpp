@@ -77,7 +77,7 @@ inline std::int64_t multiply_fraction(std::int64_t a, std::uint32_t b) {
 
 inline float power_of_two(int shift) {
   // 2^shift from its exponent bits (a 64-bit integer's conversion would
-  // bring the library's double routines into the image), 0 <= shift < 64.
+  // bring the library's double routines into the image), 0 <= shift < 128.
   const std::uint32_t bits = static_cast<std::uint32_t>(127 + shift) << 23;
   float f;
   std::memcpy(&f, &bits, sizeof f);
