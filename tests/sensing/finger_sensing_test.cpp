@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -41,7 +42,9 @@ struct StreamRun {
   int onset_tick = -1;
 };
 
-StreamRun feed(const SensingTables& t, const Stream& s, int ticks) {
+// `after`, if given, sees the finger after each update (its tick and state).
+StreamRun feed(const SensingTables& t, const Stream& s, int ticks,
+               const std::function<void(int, const FingerSensing&)>& after = {}) {
   std::mt19937 rng(s.seed);
   std::normal_distribution<float> noise(0.0f, 1.0f);
   DriveTracker drive;
@@ -59,6 +62,7 @@ StreamRun feed(const SensingTables& t, const Stream& s, int ticks) {
     if (code < 0.0f) code += 4096.0f;
     r.readouts.push_back(finger.update(t, drive, static_cast<std::uint16_t>(code),
                                        static_cast<std::uint32_t>(k) * 1000u));
+    if (after) after(k, finger);
     r.true_counts.push_back(counts);
     r.angle.push_back(drive.finger_angle_rad());
   }
@@ -364,31 +368,26 @@ TEST(FingerSensing, PaperMethodsBestNodeFollowsFewerNodes) {
 TEST(FingerSensing, PaperMethodsBestNodeIsTheScansOnEveryTick) {
   const SensingTables t = twelve_node_tables();
   for (float noise : {0.5f, 3.0f}) {
-    std::mt19937 rng(11);
-    std::normal_distribution<float> gauss(0.0f, 1.0f);
-    DriveTracker drive;
-    FingerSensing finger;
-    std::int32_t microsteps = 0;
+    Stream s;
+    s.noise = noise;
+    s.slope = 1500.0f;
+    s.stop_after = 1300;
+    s.seed = 11;
     int changes = 0, worsened = 0;
     int last_best = -1;
-    for (int k = 0; k < 1600; ++k) {
-      if (k >= 300 && k < 1300) microsteps += 4;
-      drive.update(t, microsteps);
-      const float turn = drive.finger_angle_rad() - 0.05f;
-      const float counts = turn > 0.0f ? 1500.0f * turn : 0.0f;
-      const auto code =
-          static_cast<std::uint16_t>(std::lround(2048.3f + counts + noise * gauss(rng)));
-      const std::uint32_t before =
-          last_best >= 0 ? FingerSensingTestAccess::paper_mismatch(finger, last_best) : 0u;
-      if (!finger.update(t, drive, code, static_cast<std::uint32_t>(k) * 1000u).contact) continue;
+    std::uint32_t last_mismatch = 0;  // the last best node's, when it was best
+    feed(t, s, 1600, [&](int k, const FingerSensing& finger) {
+      if (!finger.readout().contact) return;
       const int best = FingerSensingTestAccess::paper_best(finger);
       ASSERT_EQ(best, scanned_paper_best(finger, t.node_count))
           << "noise " << noise << " tick " << k;
-      if (last_best >= 0 && FingerSensingTestAccess::paper_mismatch(finger, last_best) > before)
+      if (last_best >= 0 &&
+          FingerSensingTestAccess::paper_mismatch(finger, last_best) > last_mismatch)
         ++worsened;
       if (best != last_best) ++changes;
       last_best = best;
-    }
+      last_mismatch = best >= 0 ? FingerSensingTestAccess::paper_mismatch(finger, best) : 0u;
+    });
     EXPECT_GT(changes, 3) << noise;
     EXPECT_GT(worsened, 10) << noise;
   }
