@@ -216,11 +216,8 @@ void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_uni
   out_.contact_time_us = time_us;
   out_.complete_time_us = 0;
   contact_angle_units_ = angle_units;
-  wide_ = LineSmoother{};
-  narrow_ = LineSmoother{};
+  line_ = LineSmoother{};
   smoothed_line_ = 0;
-  smoothed_slope_q24_ = 0;
-  last_x_ = 0;
   last_level_x_ = 0;
   last_smoothed_line_ = 0;
   levels_seen_ = 0;
@@ -340,52 +337,33 @@ constexpr int kLineXShift = 30 - kAngleShift;                 // angle units →
 constexpr int kLineYShift = 14 - 8;                           // 1/256 count → y units
 constexpr std::int32_t kLineXLimit = (1 << kAngleShift) - 1;  // ±1 rad since contact
 
-// (4·narrow − wide) / 3 without leaving 32 bits (both within ±2^30):
-// narrow + (narrow − wide) / 3.
-std::int32_t richardson(std::int32_t narrow, std::int32_t wide) {
-  return narrow + (narrow - wide) / 3;
-}
-
 }  // namespace
 
-void FingerSensing::smooth(const Derived& d, std::int32_t x, std::int32_t y) {
-  // A line read at its newest end misses a curved signal by −y''·(W·Δx)²
-  // (W readings of Δx each; docs/sensing.md §1): enough to move the level
-  // crossings that locate the contact. Two windows, W and W/2, cancel that
-  // term (Richardson): y ≈ (4·ŷ(W/2) − ŷ(W)) / 3.
-  // Glitch gate: a reading far off the line's prediction is held back for up
-  // to three readings in a row (a spike), accepted after that (a real step).
-  // Unchecked, one spike would latch a false level crossing for the grasp.
-  // The prediction is the combined line at the last reading, carried to x
-  // along the combined slope (the same as both lines read at x, to a unit).
-  if (wide_.readable()) {
-    const std::int32_t run = x - last_x_;  // both within ±2^30
-    const std::int64_t predicted =
-        smoothed_line_ + ((static_cast<std::int64_t>(smoothed_slope_q24_) * run) >> 24);
-    const std::int64_t off = static_cast<std::int64_t>(y) - predicted;
+__attribute__((always_inline)) inline void FingerSensing::smooth(const Derived& d, std::int32_t x,
+                                                                 std::int32_t y) {
+  // One exponentially weighted line, read at its newest end
+  // (docs/sensing.md §1). Glitch gate: a reading far off the line's
+  // prediction at x is held back for up to three readings in a row (a
+  // spike), accepted after that (a real step). Unchecked, one spike would
+  // latch a false level crossing for the grasp.
+  if (line_.readable()) {
+    const std::int32_t off = y - line_.at(x);  // |y| < 2^26, |at| <= 2^30
     if ((off > d.gate_line || off < -d.gate_line) && outliers_ < 3) {
       ++outliers_;
       return;
     }
   }
   outliers_ = 0;
-  wide_.add(x, y, d.wide_decay_q30);
-  narrow_.add(x, y, d.narrow_decay_q30);
-  smoothed_line_ = richardson(narrow_.at(x), wide_.at(x));
-  // Slopes beyond ±2^30 in Q24 (4·10⁶ counts a radian) saturate: both then
-  // fit the 32-bit Richardson sum.
-  constexpr std::int32_t kSlopeLimit = (1 << 30) - 1;
-  const auto limit = [](std::int32_t v) {
-    return v > kSlopeLimit ? kSlopeLimit : (v < -kSlopeLimit ? -kSlopeLimit : v);
-  };
-  smoothed_slope_q24_ = richardson(limit(narrow_.slope_q24), limit(wide_.slope_q24));
-  last_x_ = x;
+  line_.add(x, y, d.line_decay_q30);
+  smoothed_line_ = line_.at(x);
 }
 
-void FingerSensing::record_levels(const SensingTables& t, const Derived& d, std::int32_t x) {
+__attribute__((always_inline)) inline void FingerSensing::record_levels(const SensingTables& t,
+                                                                        const Derived& d,
+                                                                        std::int32_t x) {
   bool crossed = false;
   // A line through fewer readings is mostly noise: no crossings from it.
-  while (wide_.readable() && levels_seen_ < t.level_count &&
+  while (line_.readable() && levels_seen_ < t.level_count &&
          smoothed_line_ >= d.level_line[levels_seen_]) {
     // The turn where the signal crossed the level, between the last
     // reading's and this one's (in integers: 2^-30 rad).
@@ -643,7 +621,7 @@ bool FingerSensing::wants_location_fit(LocationFitJob* job) {
   // the fit would be pushed onto far ones: the location stays as found.
   if (n < 2 || (fitted_ && n > fit_levels_)) return false;
   job->levels = static_cast<std::uint8_t>(n);
-  job->slope_counts_per_rad = std::fabs(wide_.slope_counts_per_rad());
+  job->slope_counts_per_rad = std::fabs(line_.slope_counts_per_rad());
   job->next_pair = 0;
   job->best_j = -1;
   job->best_sse = UINT64_MAX;
@@ -1101,9 +1079,9 @@ bool FingerSensing::onset_window(const SensingTables& t, const Derived& d,
   // for the levels): no window. In integers but for one ratio (docs/qemu.md
   // §4): the slope S in 2^-14 count per 2^-30 rad (Q24), the spread X in
   // 2^-60 rad², the weight W in Q8.
-  const std::int32_t slope = wide_.slope_q24;
-  const std::uint64_t spread = wide_.cxx;
-  if (!wide_.readable() || slope <= 0 || spread == 0) return false;
+  const std::int32_t slope = line_.slope_q24;
+  const std::uint64_t spread = line_.cxx;
+  if (!line_.readable() || slope <= 0 || spread == 0) return false;
   // The segment of the tables the signal is on: onset to level 0, or level 0 to 1.
   const bool second = smoothed_line_ >= d.level_line[0] && t.level_count >= 2;
   const std::int64_t rise = second ? static_cast<std::int64_t>(d.level_line[1]) - d.level_line[0]
@@ -1118,7 +1096,7 @@ bool FingerSensing::onset_window(const SensingTables& t, const Derived& d,
   window->second = second;
   // 2 σ_slope / slope = 2 · noise · 2^42 / (√(W · X) · S), the root in
   // integers (X shifted by an even count so that W · X fits 64 bits).
-  const std::uint64_t weight = wide_.weight_q8;
+  const std::uint64_t weight = line_.weight_q8;
   const int excess = (64 - fixed::leading_zeros(spread)) + (64 - fixed::leading_zeros(weight)) - 64;
   const int half_shift = excess > 0 ? (excess + 1) / 2 : 0;
   const std::uint64_t root =
@@ -1174,7 +1152,11 @@ __attribute__((always_inline)) inline int FingerSensing::interval_from(const Sen
   return below;
 }
 
-void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
+// The tick's own steps are inlined into update(), their one caller (the
+// calls cost a tenth of an update in contact, docs/qemu.md §4); the read-out
+// before the fit, with its large frame, stays a call of its own.
+__attribute__((always_inline)) inline void FingerSensing::estimate_model(const SensingTables& t,
+                                                                         const Derived& d) {
   ContactEstimate& e = out_.model;
   if (fitted_) {
     // After the fit, in integers: the interval's quadratics (build_readout
@@ -1208,6 +1190,12 @@ void FingerSensing::estimate_model(const SensingTables& t, const Derived& d) {
     e.confidence = fit_confidence_;
     return;
   }
+  estimate_model_pending(t, d);
+}
+
+__attribute__((noinline)) void FingerSensing::estimate_model_pending(const SensingTables& t,
+                                                                     const Derived& d) {
+  ContactEstimate& e = out_.model;
   e.flags = kFlagLocationPending;
   // Before the fit: the columns whose onset matches the signal's slope so
   // far, within its uncertainty (all of them in the first readings, when
@@ -1330,8 +1318,7 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
     const std::int32_t q = fixed::to_fixed(1.0f - 1.0f / window, 30);
     return static_cast<std::uint32_t>(q < 0 ? 0 : (q >= (1 << 30) ? (1 << 30) - 1 : q));
   };
-  wide_decay_q30 = decay(t.smoothing_readings);
-  narrow_decay_q30 = decay(0.5f * t.smoothing_readings);
+  line_decay_q30 = decay(t.smoothing_readings);
   gate_counts = 8.0f * t.noise_counts + 6.0f;
   level_sigma_counts = t.noise_counts * std::sqrt(2.0f / t.smoothing_readings) + 0.05f;
   onset_sigma_scale = 2.0f * t.noise_counts * 4398046511104.0f;  // · 2^42 (onset_window)
@@ -1601,14 +1588,14 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
         baseline_q8_ = baseline_sum_ < 0 ? -mean : mean;
       }
     }
-    out_.rope_counts = fixed::scaled_to_float<8>(code - baseline_q8_);
+    out_.rope_q14 = (code - baseline_q8_) * (1 << 6);  // |code| < 2^20
     return out_;
   }
   const std::int32_t counts_q8 = code - baseline_q8_;
   const std::int32_t pressed_q8 = t.rope_sign < 0 ? -counts_q8 : counts_q8;
   if (!out_.contact) {
     out_.moment = GraspMoment::kApproach;
-    out_.rope_counts = fixed::scaled_to_float<8>(counts_q8);
+    out_.rope_q14 = counts_q8 * (1 << 6);
     // Moment b: the rope leaves its free baseline for several readings in a
     // row (one noisy reading or a backlash jolt does not start a contact).
     // Pressing moves the rope one way (rope_sign); a departure the other way
@@ -1647,8 +1634,8 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
       step_object_fit_now(t, drive.moving());
     }
   }
-  out_.rope_counts = fixed::scaled_to_float<14>(t.rope_sign < 0 ? -smoothed_line_ : smoothed_line_);
-  out_.turn_since_contact_rad = fixed::scaled_to_float<30>(x);
+  out_.rope_q14 = t.rope_sign < 0 ? -smoothed_line_ : smoothed_line_;
+  out_.turn_q30 = x;
   // Moment c: the drive has held still long enough for the signal to settle.
   still_ = drive.moving() ? 0 : static_cast<std::uint16_t>(still_ < 65535 ? still_ + 1 : still_);
   if (still_ >= t.completion_readings && out_.moment == GraspMoment::kContact) {
@@ -1658,7 +1645,11 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
     out_.moment = GraspMoment::kContact;
   }
   estimate_model(t, derived);
-  estimate_paper(t, derived, x);
+  if (paper_method_) {
+    estimate_paper(t, derived, x);
+  } else {
+    out_.paper.flags = kFlagNotEstimated;
+  }
   // Release: the smoothed signal is back near the baseline.
   if (smoothed_line_ < derived.release_line && drive.moving()) {
     if (++inside_ >= t.detect_consecutive) {
@@ -1710,6 +1701,16 @@ void GripperSensing::reset(const SensingTables& tables) {
   drive_.prepare(tables);
 }
 
+void GripperSensing::run_paper_method(bool on) {
+  paper_method_ = on;
+  for (FingerSensing& f : fingers_) {
+    // No estimate from before: in contact the next update flags it, or
+    // (turned on) starts the node search from what the finger has seen.
+    f.out_.paper = ContactEstimate{};
+    f.paper_method_ = on;
+  }
+}
+
 void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps,
                             const std::uint16_t (&adc_codes)[kFingerCount], std::uint32_t time_us) {
   if (derived_for_ != &tables) {
@@ -1732,6 +1733,7 @@ void GripperSensing::update(const SensingTables& tables, std::int32_t microsteps
     FingerSensing& f = fingers_[i];
     f.background_ = true;
     f.paper_turn_ = i == paper_turn_;
+    f.paper_method_ = paper_method_;
     f.finger_index_ = static_cast<std::uint8_t>(i);
     f.update(tables, derived_, drive_, adc_codes[i], time_us);
     contact = contact || f.out_.contact;

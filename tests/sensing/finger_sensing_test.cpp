@@ -202,7 +202,7 @@ TEST(FingerSensing, PaperMethodWaitsForTheTopToTurnThenReadsEq6AtItsNode) {
   ASSERT_GE(i, 0);
   ASSERT_LT(i, t.node_count);
   // F = k_i9 · s_i9 with s_i9 the tip displacement the rope implies (Eq. 6).
-  const float rope_mm = end.rope_counts / t.counts_per_rope_mm;
+  const float rope_mm = end.rope_counts() / t.counts_per_rope_mm;
   const float force = rope_mm / t.nodes[i].rope_mm_per_n;
   EXPECT_NEAR(end.paper.force_n, t.nodes[i].k_i9_n_per_mm * force * t.nodes[i].tip_dx_mm_per_n,
               1e-4f * force);
@@ -236,8 +236,8 @@ SensingTables twelve_node_tables() {
 // §3): the node whose FD matches its own distance best, or -1 if no node has
 // a press and a turned top; *mismatch its |FD − distance|.
 int exhaustive_paper_node(const SensingTables& t, const FingerReadout& r, double* mismatch) {
-  const double rope_mm = r.rope_counts / t.counts_per_rope_mm;
-  const double turn = r.turn_since_contact_rad;
+  const double rope_mm = r.rope_counts() / t.counts_per_rope_mm;
+  const double turn = r.turn_since_contact_rad();
   const double wx = (1.0 - std::cos(turn)) * t.tip_x_mm + std::sin(turn) * t.tip_y_mm;
   const double wy = (1.0 - std::cos(turn)) * t.tip_y_mm - std::sin(turn) * t.tip_x_mm;
   int best = -1;
@@ -430,7 +430,7 @@ TEST(FingerSensing, WrappedCodesGiveTheSameEstimateAsUnwrapped) {
   ASSERT_TRUE(a.readouts.back().contact);
   ASSERT_TRUE(b.readouts.back().contact);
   EXPECT_FLOAT_EQ(a.readouts.back().model.force_n, b.readouts.back().model.force_n);
-  EXPECT_FLOAT_EQ(a.readouts.back().rope_counts, b.readouts.back().rope_counts);
+  EXPECT_FLOAT_EQ(a.readouts.back().rope_counts(), b.readouts.back().rope_counts());
 }
 
 TEST(FingerSensing, CompletionWhenTheDriveHoldsAndAgainWhenItMoves) {
@@ -510,7 +510,7 @@ TEST(FingerSensing, CodesBeyondTheAdcRangeAreReducedModuloIt) {
     b.update(t, drive, static_cast<std::uint16_t>(code + 4096 * 3),
              static_cast<std::uint32_t>(k) * 1000u);
   }
-  EXPECT_FLOAT_EQ(a.readout().rope_counts, b.readout().rope_counts);
+  EXPECT_FLOAT_EQ(a.readout().rope_counts(), b.readout().rope_counts());
   EXPECT_FLOAT_EQ(a.readout().model.force_n, b.readout().model.force_n);
 }
 
@@ -545,10 +545,10 @@ TEST(FingerSensing, PastTheTableTheForceGrowsStraightAndIsFlagged) {
   s.slope = kSlope[2];
   const StreamRun r = feed(t, s, 3000);  // far past the top level
   const FingerReadout& end = r.readouts.back();
-  ASSERT_GT(end.rope_counts, 2.0f * t.level_counts[t.level_count - 1]);
+  ASSERT_GT(end.rope_counts(), 2.0f * t.level_counts[t.level_count - 1]);
   EXPECT_NE(end.model.flags & kFlagBeyondTable, 0);
   // Linear columns: straight extrapolation is exact here.
-  EXPECT_NEAR(end.model.force_n, end.rope_counts / kCountsPerN[2], 0.03f * end.model.force_n);
+  EXPECT_NEAR(end.model.force_n, end.rope_counts() / kCountsPerN[2], 0.03f * end.model.force_n);
 }
 
 // Before the fit (fewer than two levels) the signal's slope picks the
@@ -570,9 +570,9 @@ TEST(FingerSensing, WhilePendingTheSlopeChoosesTheColumns) {
     ASSERT_GT(end, static_cast<size_t>(detected) + 10) << "column " << j;
     for (size_t k = end - 5; k < end; ++k) {
       const FingerReadout& o = r.readouts[k];
-      const float truth = o.rope_counts / kCountsPerN[j];
+      const float truth = o.rope_counts() / kCountsPerN[j];
       EXPECT_NEAR(o.model.force_n, truth, 0.03f * truth) << "column " << j << " tick " << k;
-      EXPECT_NEAR(o.model.position_s_mm, t.column_s_mm[j] - 0.05f * o.rope_counts, 1.0f)
+      EXPECT_NEAR(o.model.position_s_mm, t.column_s_mm[j] - 0.05f * o.rope_counts(), 1.0f)
           << "column " << j << " tick " << k;
     }
   }
@@ -592,7 +592,7 @@ TEST(FingerSensing, WhilePendingANoisySlopeWidensTheWindow) {
     const FingerReadout& o = r.readouts[k];
     if (!(o.model.flags & kFlagLocationPending)) break;
     // Between column 2's reading and column 0's (the stiffest per count).
-    const float m = std::fabs(o.rope_counts);
+    const float m = std::fabs(o.rope_counts());
     ASSERT_TRUE(std::isfinite(o.model.force_n));
     EXPECT_LE(o.model.force_n, 1.03f * m / kCountsPerN[0] + 0.01f) << "tick " << k;
     EXPECT_GE(o.model.force_n + 0.01f, 0.97f * m / kCountsPerN[2]) << "tick " << k;
@@ -619,7 +619,7 @@ TEST(FingerSensing, ABadFirstReadingDoesNotSpoilTheBaseline) {
           k == 0 ? first : static_cast<std::uint16_t>(std::lround(2048.0f + noise(rng)));
       const FingerReadout& o = finger.update(t, drive, code, static_cast<std::uint32_t>(k) * 1000u);
       contact = contact || o.contact;
-      if (k > 0) worst = std::max(worst, std::fabs(o.rope_counts));
+      if (k > 0) worst = std::max(worst, std::fabs(o.rope_counts()));
     }
     EXPECT_FALSE(contact) << "first code " << first;
     EXPECT_LT(worst, 3.0f) << "first code " << first;
@@ -672,7 +672,7 @@ TEST(FingerSensing, TheFittedReadOutIsTheTablesQuadraticInEveryInterval) {
   int checked = 0, last_interval = 0, beyond = 0;
   for (const FingerReadout& o : r.readouts) {
     if (!o.contact || (o.model.flags & kFlagLocationPending) != 0) continue;
-    const float m = o.rope_counts;  // rope_sign = 1
+    const float m = o.rope_counts();  // rope_sign = 1
     const float force = tabulated(t.force[0], kForceScale, m);
     // The read-out takes the signal in 1/256 count: up to the force's rise
     // over that step, and the quadratic's rounding.
@@ -707,7 +707,7 @@ TEST(FingerSensing, TheFreeBaselineIsTheReadingsMean) {
     for (int k = 0; k < t.baseline_readings; ++k) {
       code = static_cast<std::uint16_t>(k % period == 0 ? 1001 : 1000);  // mean 1000 + 1/period
       sum += code;
-      rope = finger.update(t, drive, code, static_cast<std::uint32_t>(k) * 1000u).rope_counts;
+      rope = finger.update(t, drive, code, static_cast<std::uint32_t>(k) * 1000u).rope_counts();
     }
     const double mean = sum / t.baseline_readings;
     EXPECT_NEAR(rope, code - mean, 1.0 / 256.0) << "period " << period;
@@ -758,7 +758,7 @@ TEST(FingerSensing, ThePaperConfidenceStaysWithinZeroAndOne) {
     ASSERT_LE(o.paper.confidence, 1.0f);
   }
   // Far enough that force × 3 rad/N passes the quarter turn.
-  ASSERT_GT(r.readouts.back().rope_counts / kCountsPerN[0] * 3.0f, 1.6f);
+  ASSERT_GT(r.readouts.back().rope_counts() / kCountsPerN[0] * 3.0f, 1.6f);
 }
 
 // How far a read-out's force is from the mean force at its signal of the
@@ -770,7 +770,7 @@ float window_mean_error(const FingerReadout& o) {
     for (int end = first + 1; end <= 3; ++end) {
       float per_count = 0.0f;
       for (int j = first; j < end; ++j) per_count += 1.0f / kCountsPerN[j];
-      const float want = o.rope_counts * per_count / static_cast<float>(end - first);
+      const float want = o.rope_counts() * per_count / static_cast<float>(end - first);
       best = std::min(best, std::fabs(o.model.force_n - want) / want);
     }
   }
@@ -804,10 +804,10 @@ TEST(FingerSensing, BeforeTheFitTheForceIsTheWindowsMeanAtTheSignal) {
   for (const FingerReadout& o : r.readouts) {
     if (!o.contact || (o.model.flags & kFlagLocationPending) == 0) continue;
     ASSERT_LT(window_mean_error(o), 0.01f)
-        << "signal " << o.rope_counts << " force " << o.model.force_n;
+        << "signal " << o.rope_counts() << " force " << o.model.force_n;
     ++checked;
-    past_first_level += o.rope_counts > t.level_counts[0] ? 1 : 0;
-    past_derived += o.rope_counts > t.level_counts[kPendingIntervals] ? 1 : 0;
+    past_first_level += o.rope_counts() > t.level_counts[0] ? 1 : 0;
+    past_derived += o.rope_counts() > t.level_counts[kPendingIntervals] ? 1 : 0;
   }
   EXPECT_GT(checked, 20);
   EXPECT_GT(past_first_level, 5);
@@ -841,13 +841,13 @@ TEST(FingerSensing, BeforeTheFitUnevenLevelsReadTheWindowsMean) {
     const std::uint16_t codes[kFingerCount] = {code, code, code};
     g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
     const FingerReadout& o = g.finger(0);
-    if (!o.contact || o.rope_counts < t.level_counts[0]) continue;
+    if (!o.contact || o.rope_counts() < t.level_counts[0]) continue;
     ASSERT_LT(window_mean_error(o), 0.01f)
-        << "signal " << o.rope_counts << " force " << o.model.force_n;
+        << "signal " << o.rope_counts() << " force " << o.model.force_n;
     ++checked;
   }
   EXPECT_GT(checked, 500);
-  EXPECT_GT(g.finger(0).rope_counts, t.level_counts[t.level_count - 1]);
+  EXPECT_GT(g.finger(0).rope_counts(), t.level_counts[t.level_count - 1]);
 }
 
 // One-level columns never fit (no pair reaches two levels): their force
@@ -869,12 +869,12 @@ TEST(FingerSensing, BeforeTheFitTheForceNeverFallsAsTheSignalRises) {
   for (const FingerReadout& o : r.readouts) {
     // Past the level the onset window has no column (none reaches a
     // second level): the force is the prior pair's.
-    if (!o.contact || o.rope_counts < 2.0f * t.level_counts[0]) continue;
+    if (!o.contact || o.rope_counts() < 2.0f * t.level_counts[0]) continue;
     ASSERT_NE(o.model.flags & kFlagLocationPending, 0);
     // (The smoothed signal itself may step back by a few 10⁻⁵.)
-    ASSERT_GE(o.model.force_n, last * (1.0f - 1e-4f)) << "signal " << o.rope_counts;
+    ASSERT_GE(o.model.force_n, last * (1.0f - 1e-4f)) << "signal " << o.rope_counts();
     last = o.model.force_n;
-    rising += o.rope_counts > 260.0f * t.level_counts[0] ? 1 : 0;
+    rising += o.rope_counts() > 260.0f * t.level_counts[0] ? 1 : 0;
   }
   EXPECT_GT(rising, 50);
 }
@@ -973,7 +973,7 @@ TEST(GripperSensing, TheFitsRunInTheBackgroundAndReadAsALoneFingersDo) {
     bool late = false;
     for (int i = 0; i < kFingerCount; ++i) {
       const FingerReadout& o = g.readouts[static_cast<size_t>(k)][static_cast<size_t>(i)];
-      ASSERT_EQ(o.rope_counts, ref.rope_counts) << "tick " << k << " finger " << i;
+      ASSERT_EQ(o.rope_counts(), ref.rope_counts()) << "tick " << k << " finger " << i;
       ASSERT_EQ(o.contact, ref.contact) << "tick " << k << " finger " << i;
       late = late || o.model.flags != ref.model.flags ||
              std::fabs(o.model.force_n - ref.model.force_n) > 0.01f * std::fabs(ref.model.force_n);
@@ -1004,6 +1004,74 @@ TEST(GripperSensing, TheFitsRunInTheBackgroundAndReadAsALoneFingersDo) {
     EXPECT_EQ(o.object.levels, last.object.levels) << i;
     EXPECT_EQ(o.object.compliance_mm_per_n, last.object.compliance_mm_per_n) << i;
   }
+}
+
+// Off (as the firmware runs it), the paper method leaves every model-method
+// result as it is, bit for bit, and flags its own estimate as not made.
+// Turned on in mid-contact, it finds the node the always-on run finds once
+// the signal holds (docs/sensing.md §3).
+TEST(GripperSensing, WithThePaperMethodOffTheModelMethodReadsTheSame) {
+  SensingTables t = tables_with_levers();
+  t.node_count = 3;
+  Stream s;
+  s.noise = 0.0f;
+  s.stop_after = 1100;
+  constexpr int kTicks = 1400, kOnAt = 1200;
+  // on_at: the update before which the paper method is turned on (−1: on throughout).
+  const auto run = [&](int on_at) {
+    GripperSensing g;
+    if (on_at >= 0) g.run_paper_method(false);
+    g.reset(t);  // a setting: kept
+    std::vector<std::array<FingerReadout, kFingerCount>> out;
+    std::int32_t microsteps = 0;
+    DriveTracker drive;
+    for (int k = 0; k < kTicks; ++k) {
+      if (k == on_at) g.run_paper_method(true);
+      const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
+      const std::uint16_t codes[kFingerCount] = {code, code, code};
+      g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
+      g.finish_background(t);
+      out.push_back({g.finger(0), g.finger(1), g.finger(2)});
+    }
+    EXPECT_TRUE(g.runs_paper_method());
+    return out;
+  };
+  const auto on = run(-1), off_then_on = run(kOnAt);
+  int in_contact = 0;
+  for (int k = 0; k < kTicks; ++k) {
+    for (int i = 0; i < kFingerCount; ++i) {
+      const FingerReadout& a = on[static_cast<size_t>(k)][static_cast<size_t>(i)];
+      const FingerReadout& b = off_then_on[static_cast<size_t>(k)][static_cast<size_t>(i)];
+      ASSERT_EQ(a.contact, b.contact) << k;
+      ASSERT_EQ(a.moment, b.moment) << k;
+      ASSERT_EQ(a.rope_q14, b.rope_q14) << k;
+      ASSERT_EQ(a.model.force_n, b.model.force_n) << k;
+      ASSERT_EQ(a.model.position_s_mm, b.model.position_s_mm) << k;
+      ASSERT_EQ(a.model.first_contact_s_mm, b.model.first_contact_s_mm) << k;
+      ASSERT_EQ(a.model.node_id, b.model.node_id) << k;
+      ASSERT_EQ(a.model.confidence, b.model.confidence) << k;
+      ASSERT_EQ(a.model.flags, b.model.flags) << k;
+      ASSERT_EQ(a.object.levels, b.object.levels) << k;
+      ASSERT_EQ(a.object.compliance_mm_per_n, b.object.compliance_mm_per_n) << k;
+      if (!a.contact) continue;
+      ASSERT_EQ(a.paper.flags & kFlagNotEstimated, 0) << k;
+      if (k < kOnAt) {
+        ++in_contact;
+        ASSERT_EQ(b.paper.flags, kFlagNotEstimated) << k;
+        ASSERT_EQ(b.paper.force_n, 0.0f) << k;
+        ASSERT_EQ(b.paper.node_id, 0) << k;
+      }
+    }
+  }
+  EXPECT_GT(in_contact, 300);
+  const FingerReadout& a = on.back()[0];
+  const FingerReadout& b = off_then_on.back()[0];
+  ASSERT_GT(a.paper.force_n, 0.0f);
+  EXPECT_EQ(a.paper.flags, kFlagNone);
+  EXPECT_EQ(b.paper.flags, a.paper.flags);
+  EXPECT_EQ(b.paper.node_id, a.paper.node_id);
+  EXPECT_EQ(b.paper.force_n, a.paper.force_n);
+  EXPECT_EQ(b.paper.confidence, a.paper.confidence);
 }
 
 // A result is taken in at its due update, not when the background finished
@@ -1112,7 +1180,7 @@ TEST(GripperSensing, AResultForAnEndedContactIsDropped) {
     }
     was_contact = o.contact;
     if (contacts == 2) {
-      if (o.contact && o.rope_counts < t.level_counts[1] - 0.5f) {  // below its second level
+      if (o.contact && o.rope_counts() < t.level_counts[1] - 0.5f) {  // below its second level
         ASSERT_NE(o.model.flags & kFlagLocationPending, 0) << "tick " << k;
         ++checked;
       }
@@ -1174,7 +1242,7 @@ TEST(GripperSensing, ASweepForLevelsThatHaveChangedIsDropped) {
   for (int n = 0; n < 100; ++n) r.tick(0);  // a sweep asked for, not run
   ASSERT_TRUE(r.g.background_waiting());
   // Closing on until a new level: the sweep's levels are old by then.
-  const float signal = r.g.finger(0).rope_counts;
+  const float signal = r.g.finger(0).rope_counts();
   float next = 0.0f;
   for (int lv = 0; lv < r.t.level_count; ++lv)
     if (r.t.level_counts[lv] > signal) {
@@ -1183,7 +1251,7 @@ TEST(GripperSensing, ASweepForLevelsThatHaveChangedIsDropped) {
     }
   ASSERT_GT(next, 0.0f);
   int moved = 0;
-  while (r.g.finger(0).rope_counts < next + 1.0f && moved < 3000) {
+  while (r.g.finger(0).rope_counts() < next + 1.0f && moved < 3000) {
     r.tick(4);
     ++moved;
   }
@@ -1250,14 +1318,15 @@ TEST(GripperSensing, PastTheFittedLevelsTheReadOutsComeAlone) {
     const FingerReadout& l =
         lone.update(r.t, lone_drive, static_cast<std::uint16_t>(std::round(2048.3f + counts)),
                     static_cast<std::uint32_t>(n) * 1000u);
-    ASSERT_EQ(o.rope_counts, l.rope_counts) << n;
+    ASSERT_EQ(o.rope_counts(), l.rope_counts()) << n;
     // Past the table (its four levels) every interval's read-out is the
     // same straight line: only the hold while one is on its way differs.
-    if (o.rope_counts > r.t.level_counts[5] && o.model.force_n < l.model.force_n * (1.0f - 1e-4f))
+    if (o.rope_counts() > r.t.level_counts[5] && o.model.force_n < l.model.force_n * (1.0f - 1e-4f))
       ++held;
     for (int i = 0; i < kFingerCount; ++i) {
       const FingerReadout& f = r.g.finger(i);
-      if (f.rope_counts > r.t.level_counts[5] && f.model.force_n < l.model.force_n * (1.0f - 1e-4f))
+      if (f.rope_counts() > r.t.level_counts[5] &&
+          f.model.force_n < l.model.force_n * (1.0f - 1e-4f))
         ++finger_held[i];
     }
     for (;;) {
@@ -1266,7 +1335,7 @@ TEST(GripperSensing, PastTheFittedLevelsTheReadOutsComeAlone) {
       readouts += b.work == FitWork::kReadout && b.finished ? 1 : 0;
     }
   }
-  ASSERT_GT(r.g.finger(0).rope_counts, r.t.level_counts[8]);
+  ASSERT_GT(r.g.finger(0).rope_counts(), r.t.level_counts[8]);
   EXPECT_GE(readouts, kFingerCount * 4);  // intervals 5 … 9 at least, each finger
   EXPECT_GT(held, 0);
   EXPECT_LE(held, static_cast<int>(kFitLatencyUpdates) * readouts);

@@ -136,7 +136,7 @@ TEST(SensingTables, AValidCrcOverInconsistentValuesIsRefusedByField) {
   EXPECT_STREQ(c.field, "nodes.rope_mm_per_n");
   EXPECT_EQ(c.index, 1);
   t = blob_tables();
-  t.smoothing_readings = 3.0f;  // the W/2 line would never be read
+  t.smoothing_readings = 3.0f;  // its line would never be readable (weight 4)
   EXPECT_STREQ(check_tables(t).field, "smoothing_readings");
   t = blob_tables();
   t.column_count = kMaxColumns + 1;

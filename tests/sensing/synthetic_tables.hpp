@@ -45,7 +45,7 @@ inline SensingTables synthetic_tables() {
   t.detect_consecutive = 3;
   t.baseline_readings = 200;
   t.completion_readings = 50;
-  t.smoothing_readings = 48.0f;
+  t.smoothing_readings = 20.0f;  // the generator's default
   t.tip_x_mm = 30.0f;
   t.tip_y_mm = 120.0f;
   t.node_count = 3;

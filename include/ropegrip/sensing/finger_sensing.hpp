@@ -26,6 +26,7 @@ enum EstimateFlag : std::uint8_t {
   kFlagNotObservable = 1 << 1,    // the rope cannot tell the location apart here (blind spot)
   kFlagPoorFit = 1 << 2,          // the rigid-object response does not fit (soft object?)
   kFlagBeyondTable = 1 << 3,      // the signal is past the table's largest level
+  kFlagNotEstimated = 1 << 4,     // this method is not run (GripperSensing::run_paper_method)
 };
 
 struct ContactEstimate {
@@ -76,8 +77,13 @@ ObjectEstimate combine_object_estimates(const ObjectEstimate* estimates, int cou
 struct FingerReadout {
   GraspMoment moment = GraspMoment::kInitial;
   bool contact = false;
-  float rope_counts = 0.0f;  // smoothed ADC change since the free baseline
-  float turn_since_contact_rad = 0.0f;
+  // The smoothed ADC change since the free baseline (2^-14 count) and the
+  // finger's turn since contact (2^-30 rad): diagnostics no port reads, so
+  // the tick stores them as they are and a reader converts.
+  std::int32_t rope_q14 = 0;
+  std::int32_t turn_q30 = 0;
+  float rope_counts() const { return fixed::scaled_to_float<14>(rope_q14); }
+  float turn_since_contact_rad() const { return fixed::scaled_to_float<30>(turn_q30); }
   std::uint32_t contact_time_us = 0;   // moment b
   std::uint32_t complete_time_us = 0;  // moment c (0 until reached)
   ContactEstimate paper;
@@ -264,11 +270,10 @@ class FingerSensing {
   // on the tick). GripperSensing keeps one for all fingers; a FingerSensing
   // used on its own derives them per update (same values, same results).
   struct Derived {
-    std::uint32_t wide_decay_q30 = 0;    // 1 − 1/W
-    std::uint32_t narrow_decay_q30 = 0;  // 1 − 1/(W/2)
-    float gate_counts = 0.0f;            // the glitch gate
-    float level_sigma_counts = 0.0f;     // a smoothed reading's scatter (the fit)
-    float onset_sigma_scale = 0.0f;      // 2 · noise · 2^42 (onset_window)
+    std::uint32_t line_decay_q30 = 0;  // 1 − 1/W
+    float gate_counts = 0.0f;          // the glitch gate
+    float level_sigma_counts = 0.0f;   // a smoothed reading's scatter (the fit)
+    float onset_sigma_scale = 0.0f;    // 2 · noise · 2^42 (onset_window)
     // The read-out before the fit: the weights on intervals 1 … kPendingIntervals.
     PendingBasis pending[kPendingIntervals];
     std::int32_t gate_q8 = 0;                  // the same, 1/256 count
@@ -336,6 +341,7 @@ class FingerSensing {
   static void build_pending_basis(const SensingTables& t, const Derived& d, int below,
                                   PendingBasis* basis);
   void estimate_model(const SensingTables& t, const Derived& d);
+  void estimate_model_pending(const SensingTables& t, const Derived& d);  // before the fit
   static int nearest_node_units(const SensingTables& t, const Derived& d, std::int32_t s, int from);
   static void build_readout(const SensingTables& t, const Derived& d, const FitHypotheses& h,
                             int below, Readout* readout);
@@ -356,12 +362,9 @@ class FingerSensing {
   std::int32_t beyond_angle_units_ = 0;
   std::uint32_t beyond_time_us_ = 0;
   std::uint16_t still_ = 0;  // readings with a still drive, in contact
-  // Rope signal against finger angle: two local lines (windows W and W/2)
-  // combined to cancel their curvature bias (docs/sensing.md §1).
-  LineSmoother wide_, narrow_;
-  std::int32_t smoothed_line_ = 0;       // sign-corrected (positive when pressed), line units
-  std::int32_t smoothed_slope_q24_ = 0;  // its slope, (4·narrow − wide) / 3, line units
-  std::int32_t last_x_ = 0;              // the angle (line units) of the last reading taken
+  // Rope signal against finger angle: one local line (docs/sensing.md §1).
+  LineSmoother line_;
+  std::int32_t smoothed_line_ = 0;  // sign-corrected (positive when pressed), line units
   std::int32_t contact_angle_units_ = 0;
   std::int32_t last_level_x_ = 0;  // the turn and signal of the last reading (line units)
   std::int32_t last_smoothed_line_ = 0;
@@ -406,6 +409,7 @@ class FingerSensing {
   std::uint32_t paper_best_mismatch_ = 0xFFFFFFFFu;
   // May refresh a node this update (GripperSensing: one finger an update).
   bool paper_turn_ = true;
+  bool paper_method_ = true;      // GripperSensing::run_paper_method sets it each update
   std::uint8_t paper_fresh_ = 0;  // nodes refreshed since a candidate first appeared
   float paper_confidence_ = 0.0f;
   std::uint32_t paper_confidence_for_ = 0;  // the mismatch paper_confidence_ is for
@@ -443,6 +447,14 @@ class GripperSensing {
               const std::uint16_t (&adc_codes)[kFingerCount], std::uint32_t time_us);
   const FingerReadout& finger(int i) const { return fingers_[i].readout(); }
   const DriveTracker& drive() const { return drive_; }
+  // The paper method (docs/sensing.md §3) beside the model method: on
+  // unless turned off. Off, every finger in contact reports its paper
+  // estimate as zeros flagged kFlagNotEstimated, and the model method's
+  // results are the same bit for bit. The firmware turns it off: it sends
+  // and acts on the model method's estimate only, and the paper method's
+  // runs on the host from the same recorded codes (docs/qemu.md §4).
+  void run_paper_method(bool on);
+  bool runs_paper_method() const { return paper_method_; }
   // Background work (docs/sensing.md §8): one bounded step of the waiting
   // job (a location fit's pair, its finish with the read-out, a read-out,
   // an object sweep's pair; at most about 15 k instructions on the M3);
@@ -474,6 +486,7 @@ class GripperSensing {
   std::uint8_t readout_turn_ = 0;  // the finger whose read-out request is looked at first (turns)
   std::uint32_t updates_ = 0;      // wraps (49.7 days at 1 kHz): compared by difference
   std::uint32_t late_results_ = 0;
+  bool paper_method_ = true;  // a setting: reset() keeps it
   bool reached(std::uint32_t due) const { return static_cast<std::int32_t>(updates_ - due) >= 0; }
   // One location fit or read-out at a time, for one finger.
   struct FitJob {

@@ -139,24 +139,28 @@ struct IntegerQuadratic {
   bool fast = false;     // the value's range over [0, d_max] is below about 2^27 units
   // d in [0, d_max] (the callers clamp it); clamped here to [0, 2^(31 − k))
   // only so that the shifts are defined (then d < 2·d_max: no overflow).
-  std::int32_t at(std::int32_t d) const {
+  // Inline: the tick reads two a finger (docs/qemu.md §4); the wider
+  // quadratics' reading is a call.
+  __attribute__((always_inline)) std::int32_t at(std::int32_t d) const {
     const std::int32_t top = INT32_MAX >> k;
     const std::int32_t dc = d < 0 ? 0 : (d > top ? top : d);
-    if (fast) {  // the usual case: u = d · 2^k, both products' high words, rounded
-      constexpr std::int64_t kHalf = std::int64_t{1} << 31;
-      const std::int32_t u = dc << k;
-      const auto curvature =
-          static_cast<std::int32_t>((static_cast<std::int64_t>(c2) * u + kHalf) >> 32);
-      const std::int32_t inner = c1 + curvature * (1 << q2);  // |.| < 3 · 2^28
-      const auto part =
-          static_cast<std::int32_t>((static_cast<std::int64_t>(inner) * u + kHalf) >> 32);
-      std::int32_t v;
-      if (__builtin_add_overflow(c0, part, &v)) v = part > 0 ? INT32_MAX : INT32_MIN;
-      return v;
-    }
-    // Larger ranges: shifts chosen per quadratic, every intermediate in 64
-    // bits; past d_max (up to the clamp) the product may leave them: then
-    // the value is beyond the int32 range, saturated by its sign.
+    if (!fast) return at_wide(dc);
+    // The usual case: u = d · 2^k, both products' high words, rounded.
+    constexpr std::int64_t kHalf = std::int64_t{1} << 31;
+    const std::int32_t u = dc << k;
+    const auto curvature =
+        static_cast<std::int32_t>((static_cast<std::int64_t>(c2) * u + kHalf) >> 32);
+    const std::int32_t inner = c1 + curvature * (1 << q2);  // |.| < 3 · 2^28
+    const auto part =
+        static_cast<std::int32_t>((static_cast<std::int64_t>(inner) * u + kHalf) >> 32);
+    std::int32_t v;
+    if (__builtin_add_overflow(c0, part, &v)) v = part > 0 ? INT32_MAX : INT32_MIN;
+    return v;
+  }
+  // Larger ranges: shifts chosen per quadratic, every intermediate in 64
+  // bits; past d_max (up to the clamp) the product may leave them: then
+  // the value is beyond the int32 range, saturated by its sign.
+  __attribute__((noinline)) std::int32_t at_wide(std::int32_t dc) const {
     const std::int64_t inner = c1 + ((static_cast<std::int64_t>(c2) * dc) >> q2);
     std::int64_t product;
     if (__builtin_mul_overflow(inner, static_cast<std::int64_t>(dc), &product))

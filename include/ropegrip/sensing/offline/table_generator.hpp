@@ -21,7 +21,7 @@ struct TableOptions {
   int levels = kMaxLevels;
   double max_force_factor = 1.6;  // table reaches this × grasp.final_force_n
   int elements_per_segment = 0;   // every segment alike; 0: the config's twin mesh
-  float smoothing_readings = 48.0f;
+  float smoothing_readings = 20.0f;
   int threads = 2;
 };
 
