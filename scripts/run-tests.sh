@@ -29,6 +29,11 @@ cmake --build --preset firmware-arm-cortex-m3 --target ropegrip-stm32f103-memory
 echo "== qemu"
 timeout 600 ./build/host-release/src/firmware/ports/qemu/host/ropegrip-qemu-run \
   --elf build/firmware-arm-cortex-m3/src/firmware/ports/qemu/ropegrip-qemu.elf
+# The same grasp on the image that runs the paper method too (no port does:
+# its cost, docs/qemu.md §4); its model-method forces must still be the SIL's.
+echo "== qemu, with the paper method"
+timeout 600 ./build/host-release/src/firmware/ports/qemu/host/ropegrip-qemu-run --case grasp \
+  --elf build/firmware-arm-cortex-m3/src/firmware/ports/qemu/ropegrip-qemu-paper-method.elf
 # The profile of the sensing update by function (tools/qemu_profile, QEMU's
 # instruction trace) on the short lost-link case: its mean must agree with
 # the harness's SysTick figure.

@@ -66,7 +66,9 @@ bool EventRing::pop(Event* out) {
   return true;
 }
 
-GripperCore::GripperCore(Hal& hal, const CoreParams& params) : hal_(hal), params_(params) {}
+GripperCore::GripperCore(Hal& hal, const CoreParams& params) : hal_(hal), params_(params) {
+  sensing_.run_paper_method(params.paper_method);
+}
 
 bool GripperCore::params_ok() const {
   // Every parameter the link can read within the range it may be set to

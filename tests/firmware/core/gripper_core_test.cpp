@@ -214,6 +214,42 @@ TEST(GripperCore, ForceLimitGraspGoesThroughContactAndTheLimitStopsTheMotor) {
   EXPECT_EQ(r.hal.position, 0);
 }
 
+// The firmware runs the model method only (CoreParams::paper_method off):
+// nothing on the board reads the paper method's estimate. On, the grasp
+// is the same tick for tick (the force limit acts on the model method's
+// forces) and the paper method's estimate is there.
+TEST(GripperCore, ThePaperMethodIsOffUnlessAskedForAndChangesNothingElse) {
+  EXPECT_FALSE(CoreParams{}.paper_method);
+  CoreParams with = test_params();
+  with.paper_method = true;
+  Rig off, on(with);
+  EXPECT_FALSE(off.core.sensing().runs_paper_method());
+  EXPECT_TRUE(on.core.sensing().runs_paper_method());
+  for (Rig* r : {&off, &on}) {
+    r->hal.contact_rad[0] = 0.050f;
+    r->hal.contact_rad[1] = 0.055f;
+    r->hal.contact_rad[2] = 0.060f;
+    r->core.boot(r->tables);
+    ASSERT_EQ(r->core.start_grasp(GraspMode::kToForceLimit, 0, 1.5f), CommandResult::kOk);
+  }
+  int paper_seen = 0;
+  for (int k = 0; k < 4000; ++k) {
+    off.tick();
+    on.tick();
+    ASSERT_EQ(off.core.state(), on.core.state()) << k;
+    ASSERT_EQ(off.hal.position, on.hal.position) << k;
+    ASSERT_EQ(off.core.contact_force_n(), on.core.contact_force_n()) << k;
+    const sensing::FingerReadout& a = off.core.sensing().finger(0);
+    const sensing::FingerReadout& b = on.core.sensing().finger(0);
+    if (!a.contact) continue;
+    EXPECT_EQ(a.paper.flags, sensing::kFlagNotEstimated) << k;
+    EXPECT_EQ(b.paper.flags & sensing::kFlagNotEstimated, 0) << k;
+    paper_seen += b.paper.force_n > 0.0f ? 1 : 0;
+  }
+  EXPECT_EQ(on.core.state(), State::kHolding);
+  EXPECT_GT(paper_seen, 100);
+}
+
 // The STM32 loop runs control_tick() and then background steps in the
 // tick's spare time, a few at a time; tick() runs them all at once (the
 // SIL, the QEMU image). The sensing takes each result in at its due update

@@ -98,6 +98,11 @@ struct CoreParams {
   float force_tolerance_fraction = 0.01f;
   float force_settle_time_s = 0.1f;
   float force_approach_gain = 0.7f;
+  // The sensing's paper method beside the model method. Off: nothing on
+  // the board reads it (telemetry and the force limit are the model
+  // method's), and the host runs it on the recorded codes (docs/qemu.md §4).
+  // The QEMU port's second image turns it on to show its cost.
+  bool paper_method = false;
 };
 
 // Homing searches this far (max travel + a quarter) before it gives up.

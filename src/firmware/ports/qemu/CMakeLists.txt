@@ -12,16 +12,23 @@ if(ROPEGRIP_MCU_ONLY)
   target_link_libraries(ropegrip_qemu_runtime PRIVATE ropegrip_warnings)
   # no_heap.cpp defines malloc & co.: not builtins there.
   set_source_files_properties(mcu/no_heap.cpp PROPERTIES COMPILE_OPTIONS "-fno-builtin")
-  add_executable(ropegrip-qemu.elf mcu/main.cpp hil_firmware.cpp usart.cpp)
-  target_include_directories(ropegrip-qemu.elf PRIVATE ${PROJECT_SOURCE_DIR}/include mcu)
-  target_link_libraries(ropegrip-qemu.elf PRIVATE ropegrip_qemu_runtime ropegrip_firmware_core
-                        ropegrip_warnings)
-  # The port's own frames stay small (the stack is what .bss leaves of 8 KB).
-  target_compile_options(ropegrip-qemu.elf PRIVATE -Wstack-usage=256)
+  # The image, and the same with the sensing's paper method on beside the
+  # model method (docs/qemu.md §4: what the update costs with both).
+  function(ropegrip_qemu_image name paper_method)
+    add_executable(${name} mcu/main.cpp hil_firmware.cpp usart.cpp)
+    target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/include mcu)
+    target_link_libraries(${name} PRIVATE ropegrip_qemu_runtime ropegrip_firmware_core
+                          ropegrip_warnings)
+    # The port's own frames stay small (the stack is what .bss leaves of 8 KB).
+    target_compile_options(${name} PRIVATE -Wstack-usage=256)
+    target_compile_definitions(${name} PRIVATE ROPEGRIP_QEMU_PAPER_METHOD=${paper_method})
+    target_link_options(${name} PRIVATE ${qemu_link_options}
+                        -Wl,-Map=$<TARGET_FILE:${name}>.map)
+    set_target_properties(${name} PROPERTIES LINK_DEPENDS ${qemu_ld})
+  endfunction()
+  ropegrip_qemu_image(ropegrip-qemu.elf 0)
+  ropegrip_qemu_image(ropegrip-qemu-paper-method.elf 1)
   target_compile_options(ropegrip_qemu_runtime PRIVATE -Wstack-usage=256)
-  target_link_options(ropegrip-qemu.elf PRIVATE ${qemu_link_options}
-                      -Wl,-Map=$<TARGET_FILE:ropegrip-qemu.elf>.map)
-  set_target_properties(ropegrip-qemu.elf PROPERTIES LINK_DEPENDS ${qemu_ld})
   # Sizes against the budgets (flash <= 48 KB, RAM <= 8 KB with the stack),
   # printed in every build log; the linker script's ASSERTs enforce them.
   add_custom_target(ropegrip-qemu-size ALL

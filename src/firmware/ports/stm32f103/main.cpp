@@ -173,7 +173,8 @@ int main() {
   parts.home_debounce_ticks = board::kHomeDebounceTicks;
   parts.watchdog_reset_at_boot = reset.independent_watchdog;
   static PortHal hal(parts);
-  static core::GripperCore gripper(hal, core::CoreParams{});
+  static const core::CoreParams params{};  // not a temporary on main's 256-byte frame
+  static core::GripperCore gripper(hal, params);
   static core::CoreLink link(gripper, serial, board::kTelemetryEveryTicks,
                              core::TableUpload{&store, &g_staging_tables, &g_active_tables});
   gripper.boot(g_active_tables);

@@ -269,7 +269,14 @@ int run() {
   st.cvr = 0;
   st.csr = board::kSysTickEnable | board::kSysTickInterrupt | board::kSysTickCoreClock;
 
-  static HilFirmware fw(g_usart, kDefaultTables, paper_core_params(kDefaultTables));
+  // ropegrip-qemu-paper-method.elf runs the paper method too (its cost,
+  // docs/qemu.md §4); the image the harness checks by default does not, as
+  // no port does.
+  static HilFirmware fw(g_usart, kDefaultTables, [] {
+    core::CoreParams p = paper_core_params(kDefaultTables);
+    p.paper_method = ROPEGRIP_QEMU_PAPER_METHOD != 0;
+    return p;
+  }());
   const std::uint32_t calibration = calibration_counts();
   const std::uint32_t overhead = probe_overhead_counts();
   g_timer.set_overhead(overhead);
