@@ -1070,7 +1070,7 @@ __attribute__((always_inline)) inline std::int32_t onset_turn(const SensingTable
 
 bool FingerSensing::onset_window(const SensingTables& t, const Derived& d,
                                  OnsetWindow* window) const {
-  // The location fit with one datum: the wide line's slope now, read as the
+  // The location fit with one datum: the line's slope now, read as the
   // turn that reaches the first level, level_counts[0] / slope. Each column
   // tabulates that turn (rotation[j][0]). The slope's standard error is the
   // reading noise over √(weight · spread of the line's angles); a column is

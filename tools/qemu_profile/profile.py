@@ -7,7 +7,8 @@ instructions executed inside each GripperSensing::update (from its entry to
 the return address of its one call site) by program counter, and prints a
 flat profile by function: instructions per update, and the share. The
 updates are those of the class asked for: all, the ones with a finger in
-contact (FingerSensing::smooth ran), or those of at least N instructions.
+contact (a finger's rope line took a reading: LineSmoother::add ran, which
+only a finger in contact calls), or those of at least N instructions.
 
 The counts are QEMU's instructions, as the harness's SysTick figure is
 (docs/qemu.md §4), but exact: no ±42 of a SysTick count, no probe.
@@ -33,7 +34,9 @@ import threading
 
 END_OF_TRACE = "ropegrip-profile: end of trace\n"
 UPDATE = "ropegrip::sensing::GripperSensing::update("
-SMOOTH = "ropegrip::sensing::FingerSensing::smooth("
+# Called by a finger in contact, once an update (FingerSensing::smooth, inlined
+# into its update, takes the reading unless the glitch gate holds it back).
+CONTACT_MARKER = "ropegrip::sensing::LineSmoother::add("
 
 
 def fail(message):
@@ -71,7 +74,7 @@ def return_address(objdump, elf, entry):
     return sites[0] + 4  # bl is a 32-bit Thumb-2 instruction
 
 
-def read_trace(fifo_path, entry, end, smooth, keep, result):
+def read_trace(fifo_path, entry, end, marker, keep, result):
     """Counts by PC inside the updates that `keep(instructions, contact)` takes."""
     counts = collections.Counter()
     kept = 0
@@ -105,7 +108,7 @@ def read_trace(fifo_path, entry, end, smooth, keep, result):
                     counts.update(update)
                     kept += 1
                 continue
-            if pc == smooth:
+            if pc == marker:
                 contact = True
             update[pc] += 1
             n += 1
@@ -154,7 +157,7 @@ def main():
 
     table = symbols(nm, args.elf)
     entry = address_of(table, UPDATE)
-    smooth = address_of(table, SMOOTH)
+    marker = address_of(table, CONTACT_MARKER)
     end = return_address(objdump, args.elf, entry)
 
     work = tempfile.mkdtemp(prefix="ropegrip-profile-")
@@ -168,7 +171,7 @@ def main():
         os.chmod(wrapper, stat.S_IRWXU)
         result = {}
         reader = threading.Thread(target=read_trace,
-                                  args=(fifo, entry, end, smooth, keep, result))
+                                  args=(fifo, entry, end, marker, keep, result))
         reader.start()
         harness = subprocess.run([args.harness, "--elf", args.elf, "--case", args.case,
                                   "--qemu", wrapper, "--timeout-s", "3600"],

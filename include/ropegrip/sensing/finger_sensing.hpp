@@ -251,7 +251,7 @@ class FingerSensing {
   // for an ended contact is dropped) and its own copy of the slope.
   struct LocationFitJob {
     std::uint8_t levels = 0;
-    float slope_counts_per_rad = 0.0f;  // |the wide line's slope| when asked
+    float slope_counts_per_rad = 0.0f;  // |the rope line's slope| when asked
     std::int8_t next_pair = 0;
     std::int8_t best_j = -1;
     std::uint64_t best_sse = 0;  // n × the residual, fit units² (the solve's)
