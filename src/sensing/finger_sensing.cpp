@@ -209,6 +209,18 @@ void FingerSensing::reset() {
   *this = FingerSensing{};
 }
 
+void FingerSensing::restart_paper_search(const SensingTables& t) {
+  paper_node_ = t.prior_node_index;
+  for (std::uint32_t& m : paper_mismatch_) m = kNoCandidate;
+  paper_cursor_ = 0;
+  paper_fresh_ = 0;
+  paper_best_ = -1;
+  paper_best_mismatch_ = kNoCandidate;
+  paper_confidence_ = 0.0f;
+  paper_confidence_for_ = kNoCandidate;
+  paper_search_stale_ = false;
+}
+
 void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_units,
                                   std::uint32_t time_us) {
   out_.contact = true;
@@ -228,14 +240,7 @@ void FingerSensing::start_contact(const SensingTables& t, std::int32_t angle_uni
   column_ = column_of_s(t, t.nodes[t.prior_node_index].s_mm);
   first_contact_s_mm_ = column_s(t, column_);
   model_node_ = t.prior_node_index;
-  paper_node_ = t.prior_node_index;
-  for (std::uint32_t& m : paper_mismatch_) m = kNoCandidate;
-  paper_cursor_ = 0;
-  paper_fresh_ = 0;
-  paper_best_ = -1;
-  paper_best_mismatch_ = kNoCandidate;
-  paper_confidence_ = 0.0f;
-  paper_confidence_for_ = kNoCandidate;
+  restart_paper_search(t);
   sigma_s_mm_ = 0.0f;
   fit_chi_ = 0.0f;
   fit_confidence_ = 0.0f;
@@ -347,7 +352,10 @@ __attribute__((always_inline)) inline void FingerSensing::smooth(const Derived& 
   // spike), accepted after that (a real step). Unchecked, one spike would
   // latch a false level crossing for the grasp.
   if (line_.readable()) {
-    const std::int32_t off = y - line_.at(x);  // |y| < 2^26, |at| <= 2^30
+    // |y| <= 2 · 32767 counts · 2^14 = 2^30 − 2^15 (a code difference is
+    // within half the 16-bit modulus, and so is the baseline), |at| <= 2^30:
+    // the difference is within 2^31 − 2^15.
+    const std::int32_t off = y - line_.at(x);
     if ((off > d.gate_line || off < -d.gate_line) && outliers_ < 3) {
       ++outliers_;
       return;
@@ -368,7 +376,7 @@ __attribute__((always_inline)) inline void FingerSensing::record_levels(const Se
     // The turn where the signal crossed the level, between the last
     // reading's and this one's (in integers: 2^-30 rad).
     std::int32_t a = x;
-    // In 64 bits: the combined line may reach ±1.8·10⁹ units.
+    // In 64 bits: the line is within ±2^30 units, a rise within ±2^31.
     const std::int64_t rise = static_cast<std::int64_t>(smoothed_line_) - last_smoothed_line_;
     if (rise > 0) {
       std::int64_t part =
@@ -1320,7 +1328,9 @@ void FingerSensing::Derived::prepare(const SensingTables& t) {
   };
   line_decay_q30 = decay(t.smoothing_readings);
   gate_counts = 8.0f * t.noise_counts + 6.0f;
-  level_sigma_counts = t.noise_counts * std::sqrt(2.0f / t.smoothing_readings) + 0.05f;
+  // An exponentially weighted line read at its newest end, readings evenly
+  // spread in x: its variance is 5σ²/(4W) for W past 8 (docs/sensing.md §4).
+  level_sigma_counts = t.noise_counts * std::sqrt(1.25f / t.smoothing_readings) + 0.05f;
   onset_sigma_scale = 2.0f * t.noise_counts * 4398046511104.0f;  // · 2^42 (onset_window)
   gate_q8 = fixed::to_fixed(gate_counts, 8);
   gate_line = fixed::to_fixed(gate_counts, 14);
@@ -1588,7 +1598,8 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
         baseline_q8_ = baseline_sum_ < 0 ? -mean : mean;
       }
     }
-    out_.rope_q14 = (code - baseline_q8_) * (1 << 6);  // |code| < 2^20
+    // |code|, |baseline| < 2^23 (half the modulus, in 1/256 count): within 2^30.
+    out_.rope_q14 = (code - baseline_q8_) * (1 << 6);
     return out_;
   }
   const std::int32_t counts_q8 = code - baseline_q8_;
@@ -1646,9 +1657,12 @@ const FingerReadout& FingerSensing::update(const SensingTables& t, const Derived
   }
   estimate_model(t, derived);
   if (paper_method_) {
+    // Turned on again in this contact: what the search had is stale.
+    if (paper_search_stale_) restart_paper_search(t);
     estimate_paper(t, derived, x);
   } else {
     out_.paper.flags = kFlagNotEstimated;
+    paper_search_stale_ = true;
   }
   // Release: the smoothed signal is back near the baseline.
   if (smoothed_line_ < derived.release_line && drive.moving()) {
@@ -1704,9 +1718,11 @@ void GripperSensing::reset(const SensingTables& tables) {
 void GripperSensing::run_paper_method(bool on) {
   paper_method_ = on;
   for (FingerSensing& f : fingers_) {
-    // No estimate from before: in contact the next update flags it, or
-    // (turned on) starts the node search from what the finger has seen.
+    // No estimate from before. Off, a finger in contact says so at once;
+    // on, its next update starts the node search afresh (the finger's
+    // update: the search needs the tables' prior node).
     f.out_.paper = ContactEstimate{};
+    if (f.out_.contact) f.out_.paper.flags = on ? kFlagLocationPending : kFlagNotEstimated;
     f.paper_method_ = on;
   }
 }

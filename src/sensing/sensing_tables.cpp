@@ -135,7 +135,7 @@ TablesCheck check_tables(const SensingTables& t) {
   if (t.detect_consecutive < 1) return bad("detect_consecutive");
   if (t.baseline_readings < 1) return bad("baseline_readings");
   if (t.completion_readings < 1) return bad("completion_readings");
-  // Two lines of W and W/2 readings, each needing a few before it is read.
+  // One line of W readings, read from a weight of 4 (docs/sensing.md §1).
   if (!finite_in(t.smoothing_readings, 8.0f, 10000.0f)) return bad("smoothing_readings");
   // The paper method works in 2^-20 mm within 32 bits (docs/sensing.md §3):
   // a finger up to 2 m.

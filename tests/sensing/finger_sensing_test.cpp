@@ -1007,26 +1007,42 @@ TEST(GripperSensing, TheFitsRunInTheBackgroundAndReadAsALoneFingersDo) {
 }
 
 // Off (as the firmware runs it), the paper method leaves every model-method
-// result as it is, bit for bit, and flags its own estimate as not made.
-// Turned on in mid-contact, it finds the node the always-on run finds once
-// the signal holds (docs/sensing.md §3).
+// result as it is, bit for bit, and flags its own estimate as not made, at
+// once. Turned on in mid-contact, it searches for its node afresh (pending
+// at first, not a decision from before it was off) and finds the node the
+// always-on run finds once the signal holds (docs/sensing.md §3).
 TEST(GripperSensing, WithThePaperMethodOffTheModelMethodReadsTheSame) {
   SensingTables t = tables_with_levers();
   t.node_count = 3;
   Stream s;
   s.noise = 0.0f;
   s.stop_after = 1100;
-  constexpr int kTicks = 1400, kOnAt = 1200;
-  // on_at: the update before which the paper method is turned on (−1: on throughout).
-  const auto run = [&](int on_at) {
+  constexpr int kTicks = 1400;
+  using Readouts = std::vector<std::array<FingerReadout, kFingerCount>>;
+  // switches: (update, on) before that update; an update of −1 is before reset().
+  const auto run = [&](const std::vector<std::pair<int, bool>>& switches) {
     GripperSensing g;
-    if (on_at >= 0) g.run_paper_method(false);
+    const auto apply = [&](int k) {
+      for (const auto& [at, on] : switches) {
+        if (at != k) continue;
+        g.run_paper_method(on);
+        EXPECT_EQ(g.runs_paper_method(), on);
+        for (int i = 0; i < kFingerCount; ++i) {  // at once, not at the next update
+          const FingerReadout& o = g.finger(i);
+          EXPECT_EQ(o.paper.force_n, 0.0f) << k;
+          if (o.contact) {
+            EXPECT_EQ(o.paper.flags, on ? kFlagLocationPending : kFlagNotEstimated) << k;
+          }
+        }
+      }
+    };
+    apply(-1);
     g.reset(t);  // a setting: kept
-    std::vector<std::array<FingerReadout, kFingerCount>> out;
+    Readouts out;
     std::int32_t microsteps = 0;
     DriveTracker drive;
     for (int k = 0; k < kTicks; ++k) {
-      if (k == on_at) g.run_paper_method(true);
+      apply(k);
       const std::uint16_t code = noiseless_code(t, s, k, &drive, &microsteps);
       const std::uint16_t codes[kFingerCount] = {code, code, code};
       g.update(t, microsteps, codes, static_cast<std::uint32_t>(k) * 1000u);
@@ -1036,42 +1052,66 @@ TEST(GripperSensing, WithThePaperMethodOffTheModelMethodReadsTheSame) {
     EXPECT_TRUE(g.runs_paper_method());
     return out;
   };
-  const auto on = run(-1), off_then_on = run(kOnAt);
+  const Readouts on = run({});
+  int first = -1;
+  for (int k = 0; k < kTicks && first < 0; ++k)
+    first = on[static_cast<size_t>(k)][0].contact ? k : -1;
+  ASSERT_GT(first, 0);
+  const int on_at = 1200, off_again = first + 100, on_again = first + 300;
+  ASSERT_LT(on_again, on_at);
+  ASSERT_TRUE(on[static_cast<size_t>(on_again - 1)][0].contact);
+  const Readouts off_then_on = run({{-1, false}, {on_at, true}});
+  const Readouts toggled = run({{off_again, false}, {on_again, true}});
   int in_contact = 0;
   for (int k = 0; k < kTicks; ++k) {
     for (int i = 0; i < kFingerCount; ++i) {
       const FingerReadout& a = on[static_cast<size_t>(k)][static_cast<size_t>(i)];
-      const FingerReadout& b = off_then_on[static_cast<size_t>(k)][static_cast<size_t>(i)];
-      ASSERT_EQ(a.contact, b.contact) << k;
-      ASSERT_EQ(a.moment, b.moment) << k;
-      ASSERT_EQ(a.rope_q14, b.rope_q14) << k;
-      ASSERT_EQ(a.model.force_n, b.model.force_n) << k;
-      ASSERT_EQ(a.model.position_s_mm, b.model.position_s_mm) << k;
-      ASSERT_EQ(a.model.first_contact_s_mm, b.model.first_contact_s_mm) << k;
-      ASSERT_EQ(a.model.node_id, b.model.node_id) << k;
-      ASSERT_EQ(a.model.confidence, b.model.confidence) << k;
-      ASSERT_EQ(a.model.flags, b.model.flags) << k;
-      ASSERT_EQ(a.object.levels, b.object.levels) << k;
-      ASSERT_EQ(a.object.compliance_mm_per_n, b.object.compliance_mm_per_n) << k;
+      for (const Readouts* other : {&off_then_on, &toggled}) {
+        const FingerReadout& b = (*other)[static_cast<size_t>(k)][static_cast<size_t>(i)];
+        ASSERT_EQ(a.contact, b.contact) << k;
+        ASSERT_EQ(a.moment, b.moment) << k;
+        ASSERT_EQ(a.rope_q14, b.rope_q14) << k;
+        ASSERT_EQ(a.model.force_n, b.model.force_n) << k;
+        ASSERT_EQ(a.model.position_s_mm, b.model.position_s_mm) << k;
+        ASSERT_EQ(a.model.first_contact_s_mm, b.model.first_contact_s_mm) << k;
+        ASSERT_EQ(a.model.node_id, b.model.node_id) << k;
+        ASSERT_EQ(a.model.confidence, b.model.confidence) << k;
+        ASSERT_EQ(a.model.flags, b.model.flags) << k;
+        ASSERT_EQ(a.object.levels, b.object.levels) << k;
+        ASSERT_EQ(a.object.compliance_mm_per_n, b.object.compliance_mm_per_n) << k;
+      }
       if (!a.contact) continue;
       ASSERT_EQ(a.paper.flags & kFlagNotEstimated, 0) << k;
-      if (k < kOnAt) {
+      const FingerReadout& b = off_then_on[static_cast<size_t>(k)][static_cast<size_t>(i)];
+      const FingerReadout& c = toggled[static_cast<size_t>(k)][static_cast<size_t>(i)];
+      if (k < on_at) {
         ++in_contact;
         ASSERT_EQ(b.paper.flags, kFlagNotEstimated) << k;
         ASSERT_EQ(b.paper.force_n, 0.0f) << k;
         ASSERT_EQ(b.paper.node_id, 0) << k;
       }
+      if (k >= off_again && k < on_again) {
+        ASSERT_EQ(c.paper.flags, kFlagNotEstimated) << k;
+      }
+      // A fresh search: every node refreshed (one finger an update) before a node is taken.
+      if (k >= on_again && k < on_again + 3 * (t.node_count - 1)) {
+        ASSERT_NE(c.paper.flags & kFlagLocationPending, 0) << k << " finger " << i;
+      }
     }
   }
   EXPECT_GT(in_contact, 300);
-  const FingerReadout& a = on.back()[0];
-  const FingerReadout& b = off_then_on.back()[0];
-  ASSERT_GT(a.paper.force_n, 0.0f);
-  EXPECT_EQ(a.paper.flags, kFlagNone);
-  EXPECT_EQ(b.paper.flags, a.paper.flags);
-  EXPECT_EQ(b.paper.node_id, a.paper.node_id);
-  EXPECT_EQ(b.paper.force_n, a.paper.force_n);
-  EXPECT_EQ(b.paper.confidence, a.paper.confidence);
+  ASSERT_EQ(on[static_cast<size_t>(on_again)][0].paper.flags, kFlagNone)
+      << "the always-on run had decided by then";
+  for (const Readouts* other : {&off_then_on, &toggled}) {
+    const FingerReadout& a = on.back()[0];
+    const FingerReadout& b = other->back()[0];
+    ASSERT_GT(a.paper.force_n, 0.0f);
+    EXPECT_EQ(a.paper.flags, kFlagNone);
+    EXPECT_EQ(b.paper.flags, a.paper.flags);
+    EXPECT_EQ(b.paper.node_id, a.paper.node_id);
+    EXPECT_EQ(b.paper.force_n, a.paper.force_n);
+    EXPECT_EQ(b.paper.confidence, a.paper.confidence);
+  }
 }
 
 // A result is taken in at its due update, not when the background finished

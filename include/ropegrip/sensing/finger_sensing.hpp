@@ -346,6 +346,7 @@ class FingerSensing {
   static void build_readout(const SensingTables& t, const Derived& d, const FitHypotheses& h,
                             int below, Readout* readout);
   void estimate_paper(const SensingTables& t, const Derived& d, std::int32_t turn);
+  void restart_paper_search(const SensingTables& t);  // as at a contact's start
   static std::uint32_t paper_node_mismatch(const Derived& d, int i, std::int32_t m,
                                            std::int32_t turn);
 
@@ -409,8 +410,9 @@ class FingerSensing {
   std::uint32_t paper_best_mismatch_ = 0xFFFFFFFFu;
   // May refresh a node this update (GripperSensing: one finger an update).
   bool paper_turn_ = true;
-  bool paper_method_ = true;      // GripperSensing::run_paper_method sets it each update
-  std::uint8_t paper_fresh_ = 0;  // nodes refreshed since a candidate first appeared
+  bool paper_method_ = true;         // GripperSensing::run_paper_method sets it each update
+  bool paper_search_stale_ = false;  // off in this contact: the search restarts when on
+  std::uint8_t paper_fresh_ = 0;     // nodes refreshed since a candidate first appeared
   float paper_confidence_ = 0.0f;
   std::uint32_t paper_confidence_for_ = 0;  // the mismatch paper_confidence_ is for
   std::uint8_t outliers_ = 0;               // readings in a row rejected by the glitch gate

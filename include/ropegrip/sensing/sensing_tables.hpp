@@ -9,8 +9,10 @@
 
 namespace ropegrip::sensing {
 
-// 2: column_lever_mm; 3: finger_force_correction.
-inline constexpr std::uint16_t kTablesFormatVersion = 3;
+// 2: column_lever_mm; 3: finger_force_correction; 4: smoothing_readings is
+// one line's window (two lines', W and W/2, before: a stored blob of 3 was
+// tuned for them, and is refused rather than run on the one line).
+inline constexpr std::uint16_t kTablesFormatVersion = 4;
 inline constexpr int kFingerCount = 3;        // fingers of the gripper, one rope sensor each
 inline constexpr int kMaxContactNodes = 12;   // the contact flank's nodes (N+3 … 2N+2)
 inline constexpr int kMaxLinkagePoints = 48;  // finger angle against sleeve travel
