@@ -96,6 +96,15 @@ struct Rig {
   FakeHal hal{tables};
   GripperCore core{hal, test_params()};
   explicit Rig(const CoreParams& p = test_params()) : core(hal, p) {}
+  // Boots and starts a force-limit grasp, the fingers touching at 50, 55
+  // and 60 mrad (finger 0 first).
+  CommandResult boot_and_grasp_to(float force_limit_n) {
+    hal.contact_rad[0] = 0.050f;
+    hal.contact_rad[1] = 0.055f;
+    hal.contact_rad[2] = 0.060f;
+    core.boot(tables);
+    return core.start_grasp(GraspMode::kToForceLimit, 0, force_limit_n);
+  }
   void tick(bool heartbeat = true) {
     hal.time_us += 1000;
     if (heartbeat) core.heartbeat();
@@ -168,12 +177,8 @@ TEST(GripperCore, ForceLimitGraspGoesThroughContactAndTheLimitStopsTheMotor) {
   CoreParams p = test_params();
   p.baseline_ticks = 200;
   Rig r(p);
-  r.hal.contact_rad[0] = 0.050f;
-  r.hal.contact_rad[1] = 0.055f;
-  r.hal.contact_rad[2] = 0.060f;
-  r.core.boot(r.tables);
   const float limit = 1.5f;
-  ASSERT_EQ(r.core.start_grasp(GraspMode::kToForceLimit, 0, limit), CommandResult::kOk);
+  ASSERT_EQ(r.boot_and_grasp_to(limit), CommandResult::kOk);
   for (int k = 0; k < 150; ++k) r.tick();
   EXPECT_EQ(r.hal.position, 0);  // waits for the sensing's baseline first
   ASSERT_GT(r.run_until(State::kContact), 0);
@@ -226,11 +231,7 @@ TEST(GripperCore, ThePaperMethodIsOffUnlessAskedForAndChangesNothingElse) {
   EXPECT_FALSE(off.core.sensing().runs_paper_method());
   EXPECT_TRUE(on.core.sensing().runs_paper_method());
   for (Rig* r : {&off, &on}) {
-    r->hal.contact_rad[0] = 0.050f;
-    r->hal.contact_rad[1] = 0.055f;
-    r->hal.contact_rad[2] = 0.060f;
-    r->core.boot(r->tables);
-    ASSERT_EQ(r->core.start_grasp(GraspMode::kToForceLimit, 0, 1.5f), CommandResult::kOk);
+    ASSERT_EQ(r->boot_and_grasp_to(1.5f), CommandResult::kOk);
   }
   int paper_seen = 0;
   for (int k = 0; k < 4000; ++k) {
@@ -259,11 +260,7 @@ TEST(GripperCore, BackgroundStepsInTheSpareTimeReadAsTheTicksOwn) {
   p.baseline_ticks = 200;
   Rig all(p), spare(p);
   for (Rig* r : {&all, &spare}) {
-    r->hal.contact_rad[0] = 0.050f;
-    r->hal.contact_rad[1] = 0.055f;
-    r->hal.contact_rad[2] = 0.060f;
-    r->core.boot(r->tables);
-    ASSERT_EQ(r->core.start_grasp(GraspMode::kToForceLimit, 0, 1.5f), CommandResult::kOk);
+    ASSERT_EQ(r->boot_and_grasp_to(1.5f), CommandResult::kOk);
   }
   int steps = 0, fits = 0, contact_ticks = 0;
   for (int k = 0; k < 3000; ++k) {
