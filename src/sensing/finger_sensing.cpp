@@ -1719,11 +1719,10 @@ void GripperSensing::run_paper_method(bool on) {
   paper_method_ = on;
   for (FingerSensing& f : fingers_) {
     // No estimate from before. Off, a finger in contact says so at once;
-    // on, its next update starts the node search afresh (the finger's
-    // update: the search needs the tables' prior node).
+    // on, its next update starts the node search afresh (the update hands
+    // each finger the setting, and the search needs the tables' prior node).
     f.out_.paper = ContactEstimate{};
     if (f.out_.contact) f.out_.paper.flags = on ? kFlagLocationPending : kFlagNotEstimated;
-    f.paper_method_ = on;
   }
 }
 
